@@ -1,0 +1,27 @@
+# Two entry points: `make demo` (the paper replay, headless) and `make test`.
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+OUT ?= out/paper
+
+.PHONY: venv demo test bench clean
+
+$(BIN)/graspsim: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e ".[test]"
+	touch $(BIN)/graspsim
+
+venv: $(BIN)/graspsim
+
+demo: venv
+	MUJOCO_GL=egl $(BIN)/graspsim paper --out $(OUT)
+
+test: venv
+	MUJOCO_GL=egl $(BIN)/python -m pytest -q
+
+bench: venv
+	$(BIN)/python benchmarks/bench_measure.py
+
+clean:
+	rm -rf $(VENV) out

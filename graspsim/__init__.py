@@ -1,0 +1,28 @@
+"""graspsim: grasp simulation and the exact, real-time OWS / a-GWS grasp measure.
+
+The measure of Kim et al. (Robotica 2011) with the conventions of docs/measure.md.
+"""
+
+from graspsim.errors import GraspsimError, GraspsimWarning
+from graspsim.measure import (
+    Contact,
+    FatalSpot,
+    HelpingForce,
+    ObjectWrenchSpace,
+    Quality,
+    Resistibility,
+    grasp_quality,
+    gws_volume,
+    inscribed_ball,
+    is_force_closure,
+    reference_quality,
+    resistibility,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Contact", "FatalSpot", "GraspsimError", "GraspsimWarning", "HelpingForce", "ObjectWrenchSpace",
+    "Quality", "Resistibility", "__version__", "grasp_quality", "gws_volume", "inscribed_ball",
+    "is_force_closure", "reference_quality", "resistibility",
+]

@@ -1,0 +1,52 @@
+"""The ``graspsim`` command line.
+
+Each sub-command lives in its own module under :mod:`graspsim.commands` and
+exposes ``NAME``, ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+
+from graspsim.errors import GraspsimError
+
+
+def _command_modules():
+    import graspsim.commands as pkg
+
+    for info in sorted(pkgutil.iter_modules(pkg.__path__), key=lambda i: i.name):
+        if not info.name.startswith("_"):
+            yield importlib.import_module(f"graspsim.commands.{info.name}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from graspsim import __version__
+
+    parser = argparse.ArgumentParser(prog="graspsim", description="Grasp simulation and the OWS grasp measure.")
+    parser.add_argument("--version", action="version", version=f"graspsim {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for mod in _command_modules():
+        p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args._run(args) or 0)
+    except GraspsimError as exc:
+        print(f"graspsim {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"graspsim {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Sub-commands of the ``graspsim`` CLI, one module each (see :mod:`graspsim.cli`)."""

@@ -1,0 +1,35 @@
+"""``graspsim paper --out DIR``: replay every experiment of the paper that exists so far into one folder."""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+NAME = "paper"
+HELP = "Replay the paper's experiments (figures, runs, paper.json) into --out and print where the figures are."
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", help="output folder (must be new or empty, unless --force); required unless --list")
+    parser.add_argument("--force", action="store_true", help="replace an earlier paper replay in --out")
+    parser.add_argument("--only", nargs="+", metavar="NAME", help="replay these experiments only (see --list)")
+    parser.add_argument("--list", action="store_true", help="list the experiments and exit")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
+
+
+def run(args: argparse.Namespace) -> int:
+    from graspsim.sweep.experiments import load_experiments, replay
+
+    if args.list:
+        for name, exp in load_experiments().items():
+            print(f"{name}: {exp.title}")
+        return 0
+    if not args.out:
+        from graspsim.errors import InvalidInputError
+
+        raise InvalidInputError("--out DIR is required (the folder the figures go to); or use --list")
+    t0 = time.perf_counter()
+    summary = replay(args.out, args.only, force=args.force, progress=not args.no_progress)
+    print(f"{len(summary['experiments'])} experiment(s) in {time.perf_counter() - t0:.1f} s; "
+          f"summary: {args.out}/paper.json")
+    return 0

@@ -1,0 +1,30 @@
+"""``graspsim run SCENARIO.toml --out DIR``: run one scenario's sweep headless."""
+
+from __future__ import annotations
+
+import argparse
+
+NAME = "run"
+HELP = "Run a scenario file's sweep headless: results.csv, meta.json and PNG plots in --out."
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", help="scenario file (TOML, see docs/scenarios.md)")
+    parser.add_argument("--out", required=True, help="output folder (must be new or empty, unless --force)")
+    parser.add_argument("--force", action="store_true",
+                        help="replace an earlier graspsim run in --out (the folder is cleared first)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    parser.add_argument("--no-plots", action="store_true", help="write results.csv and meta.json only")
+
+
+def run(args: argparse.Namespace) -> int:
+    from graspsim.scenario import load_scenario
+    from graspsim.sweep import run_sweep
+
+    scenario = load_scenario(args.scenario)
+    result = run_sweep(scenario, args.out, force=args.force, progress=not args.no_progress,
+                       plots=not args.no_plots)
+    print(f"{result.steps} step(s) in {result.wall_time_s:.2f} s -> {result.csv}")
+    for p in result.plots:
+        print(f"plot: {p}")
+    return 0

@@ -1,0 +1,14 @@
+"""The pure measure core: arrays in, results out (no mujoco, no rerun)."""
+
+from graspsim.measure.baselines import gws_volume, inscribed_ball
+from graspsim.measure.closure import is_force_closure
+from graspsim.measure.contact import Contact
+from graspsim.measure.ows import ObjectWrenchSpace
+from graspsim.measure.quality import FatalSpot, HelpingForce, Quality, grasp_quality
+from graspsim.measure.reference import reference_quality
+from graspsim.measure.resistibility import Resistibility, resistibility
+
+__all__ = [
+    "Contact", "FatalSpot", "HelpingForce", "ObjectWrenchSpace", "Quality", "Resistibility",
+    "grasp_quality", "gws_volume", "inscribed_ball", "is_force_closure", "reference_quality", "resistibility",
+]

@@ -1,0 +1,165 @@
+"""Contact forces as a polytope: friction pyramids with force caps, and the grasp matrix.
+
+Each contact ``i`` has a force variable ``x_i``: the contact force itself (dim 2 or
+3 numbers) when ``mu_i > 0``, or the normal magnitude (one number, ``f = -x n``)
+when ``mu_i = 0``. The set of forces finger ``i`` can press with (measure.md,
+``H<=``) is the pyramid of edges ``F_i(-n + mu (cos t1 + sin t2))`` capped at normal
+force ``F_i``; written as rows ``A x <= b`` (side rows through 0, one cap row).
+``G x`` is the net wrench about the origin.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from graspsim.errors import DimensionMismatchError, InvalidEdgesError, InvalidInputError
+from graspsim.measure.contact import Contact
+from graspsim.measure.wrench import wrench_dim, wrench_map
+
+
+def tangent_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Canonical tangents of measure.md: ``t1 = normalize(n x e_a)``, a = argmin |n_a|, ``t2 = n x t1``."""
+    a = int(np.argmin(np.abs(n)))  # first index on ties
+    e = np.zeros(3)
+    e[a] = 1.0
+    t1 = _cross(n, e)
+    t1 = t1 / np.sqrt(t1 @ t1)
+    return t1, _cross(n, t1)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def pyramid_edges(contact: Contact, edges: int) -> np.ndarray:
+    """Edge forces ``f_ij`` of the inscribed friction pyramid, (s, dim), newtons.
+
+    2D always has 2 edges ``F(-n +- mu t)``, ``t = (-n_y, n_x)``; frictionless contacts one, ``-F n``.
+    """
+    n, mu, F = contact.normal, contact.friction, contact.max_force
+    if mu == 0:
+        return (-F * n)[None, :]
+    if contact.dim == 2:
+        t = np.array([-n[1], n[0]])
+        return F * np.stack([-n + mu * t, -n - mu * t])
+    t1, t2 = tangent_basis(n)
+    th = 2.0 * np.pi * np.arange(edges) / edges
+    return F * (-n[None, :] + mu * (np.cos(th)[:, None] * t1 + np.sin(th)[:, None] * t2))
+
+
+def check_edges(edges) -> int:
+    if isinstance(edges, bool) or not isinstance(edges, (int, np.integer)):
+        raise InvalidEdgesError(f"edges must be an integer >= 3, got {edges!r}")
+    if edges < 3:
+        raise InvalidEdgesError(f"edges must be >= 3 (pyramid sides), got {edges}")
+    return int(edges)
+
+
+@dataclass(frozen=True)
+class ForceModel:
+    """Linear description of the contact forces of a grasp.
+
+    dim : 2 or 3; dw : wrench size (3 or 6); p : number of force variables.
+    G : (dw, p) grasp matrix; A : (R, p) unit rows, b : (R,) with ``A x <= b``
+    the bounded pyramids (``side`` marks rows through 0, ``cap`` rows are the force
+    limits); effort : (n, p) the rows ``c_i`` with ``c_i . x = normal force of finger i``;
+    blocks : per contact the slice of ``x``; bases : per contact (dim, k_i) with ``f_i = B_i x_i``.
+    primitives : per contact (s_i, dw) primitive wrenches ``w_ij``.
+    """
+
+    dim: int
+    dw: int
+    G: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    side: np.ndarray
+    effort: np.ndarray
+    blocks: tuple
+    bases: tuple
+    primitives: tuple
+    max_forces: np.ndarray
+
+    @property
+    def p(self) -> int:
+        return int(self.G.shape[1])
+
+    @property
+    def n(self) -> int:
+        return len(self.blocks)
+
+    @property
+    def scale(self) -> float:
+        """Sum of the max forces, newtons: the scale of 'zero' (measure.md)."""
+        return float(self.max_forces.sum())
+
+    def forces(self, x: np.ndarray) -> np.ndarray:
+        """Contact force vectors (n, dim) from a force variable vector ``x`` (p,)."""
+        return np.stack([B @ x[s] for B, s in zip(self.bases, self.blocks)])
+
+
+def force_model(contacts, origin: np.ndarray, edges: int = 8) -> ForceModel:
+    """Build the :class:`ForceModel` of ``contacts`` about ``origin``."""
+    contacts = list(contacts)
+    if not contacts:
+        raise InvalidInputError("a grasp needs at least one contact")
+    for c in contacts:
+        if not isinstance(c, Contact):
+            raise InvalidInputError(f"contacts must be graspsim.Contact values, got {type(c).__name__}")
+    dim = contacts[0].dim
+    if any(c.dim != dim for c in contacts) or origin.shape[0] != dim:
+        raise DimensionMismatchError(
+            f"all contacts and the object must be {dim}D; got contacts of dims "
+            f"{[c.dim for c in contacts]} and an object of dim {origin.shape[0]}"
+        )
+    s = check_edges(edges) if dim == 3 else 2
+    dw = wrench_dim(dim)
+    G_cols, rows, rhs, side, eff, blocks, bases, prims = [], [], [], [], [], [], [], []
+    col = 0
+    for c in contacts:
+        n, mu, F = c.normal, c.friction, c.max_force
+        W = wrench_map(c.point, origin)
+        if mu == 0:
+            B = -n[:, None]
+            sides = np.array([[-1.0]])
+            cap = np.array([1.0])
+        else:
+            B = np.eye(dim)
+            if dim == 2:
+                t = np.array([-n[1], n[0]])
+                sides = np.stack([t + mu * n, -t + mu * n])
+            else:
+                t1, t2 = tangent_basis(n)
+                phi = 2.0 * np.pi * (np.arange(s) + 0.5) / s
+                m = np.cos(phi)[:, None] * t1 + np.sin(phi)[:, None] * t2
+                sides = m + mu * np.cos(np.pi / s) * n
+            sides = sides / np.linalg.norm(sides, axis=1, keepdims=True)
+            cap = -n
+        k = B.shape[1]
+        G_cols.append(W @ B)
+        blk = slice(col, col + k)
+        for r in sides:
+            rows.append((blk, r))
+            rhs.append(0.0)
+            side.append(True)
+        rows.append((blk, cap))
+        rhs.append(F)
+        side.append(False)
+        eff.append((blk, cap))
+        blocks.append(blk)
+        bases.append(B)
+        prims.append(pyramid_edges(c, s) @ W.T)
+        col += k
+    p = col
+    A = np.zeros((len(rows), p))
+    for i, (blk, r) in enumerate(rows):
+        A[i, blk] = r
+    E = np.zeros((len(eff), p))
+    for i, (blk, r) in enumerate(eff):
+        E[i, blk] = r
+    return ForceModel(
+        dim=dim, dw=dw, G=np.hstack(G_cols), A=A, b=np.array(rhs), side=np.array(side),
+        effort=E, blocks=tuple(blocks), bases=tuple(bases), primitives=tuple(prims),
+        max_forces=np.array([c.max_force for c in contacts]),
+    )

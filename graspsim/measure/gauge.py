@@ -1,0 +1,144 @@
+"""rho(d) for a force-closure grasp, by its reciprocal the gauge gamma(d) = 1 / rho(d).
+
+``rho(d) = max {rho : rho d = G x, A x <= b}`` (measure.md). With ``G+`` the
+pseudo-inverse and ``N`` a null-space basis of ``G`` (internal forces), every
+solution is ``x = rho G+ d + N y``; so, with ``g(d) = A G+ d`` and ``C = A N``,
+
+    gamma(d) = min { t : C y' - t b <= -g(d),  t >= 0 }          (1 + m variables)
+
+a tiny LP whose right-hand side is linear in ``d``. Three facts make it fast
+for many ``d`` at once (all exact, no tolerance beyond floating point):
+
+- any internal force ``y`` strictly inside (``b - C y > 0``) gives the upper
+  bound ``gamma(d) <= max_r g_r(d) / (b - C y)_r`` (a ratio test);
+- any dual solution ``lam >= 0, C^T lam = 0, b.lam <= 1`` gives the lower bound
+  ``gamma(d) >= lam . g(d)`` (a facet of the a-GWS);
+- an optimal basis stays optimal for every ``d`` whose basic solution is
+  feasible, since only the right-hand side depends on ``d``: one LP certifies a
+  whole cone of directions with one matrix product.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from graspsim.errors import SolverError
+from graspsim.measure.forces import ForceModel
+from graspsim.measure.lp import INF, LinearProgram
+from graspsim.measure.tolerances import tol
+
+
+@dataclass
+class Solved:
+    """One exact gauge LP: value, internal force ``y = y'/t`` and facet ``lam``."""
+
+    gamma: float
+    y: np.ndarray
+    lam: np.ndarray
+    rows: np.ndarray  # nonbasic (active) row mask
+    cols: np.ndarray  # nonbasic column mask
+
+
+class GaugeSolver:
+    """Exact ``gamma(d)`` for many wrench directions ``d`` of one force-closure grasp."""
+
+    def __init__(self, model: ForceModel):
+        self.model = model
+        G = model.G
+        U, S, Vt = np.linalg.svd(G)
+        r = int(np.sum(S > tol.rank * S[0])) if S.size else 0
+        self.rank = r
+        self.full_rank = r == model.dw
+        self.N = Vt[r:].T  # (p, m)
+        if self.full_rank:
+            self.Gp = Vt[:r].T @ np.diag(1.0 / S[:r]) @ U[:, :r].T  # (p, dw)
+        else:
+            self.Gp = np.linalg.pinv(G)
+        self.AGp = model.A @ self.Gp  # (R, dw)
+        self.C = model.A @ self.N  # (R, m)
+        self.b = model.b
+        self.m = self.N.shape[1]
+        self._lp = None
+        self.n_lps = 0
+
+    # ------------------------------------------------------------ interior
+    def center(self) -> tuple[float, np.ndarray]:
+        """Largest uniform slack ``s`` with ``C y + s <= b``, and that ``y``.
+
+        ``s > 0`` (with full rank) is exactly force closure: an internal force strictly
+        inside every pyramid and below every cap. Rows of ``A`` are unit, so ``s`` is a
+        force margin in newtons.
+        """
+        R, m = self.C.shape
+        if m == 0:
+            return float(np.min(self.b)), np.zeros(0)
+        c = np.zeros(m + 1)
+        c[m] = 1.0
+        A = np.hstack([self.C, np.ones((R, 1))])
+        lo = np.full(m + 1, -INF)
+        hi = np.full(m + 1, INF)
+        hi[m] = float(self.b.max())  # the slack cannot exceed the largest cap
+        lp = LinearProgram(c, A, np.full(R, -INF), self.b, lo, hi, maximize=True)
+        status, z, obj, *_ = lp.solve()
+        if status != "optimal":
+            raise SolverError(f"the interior-force LP ended {status}")
+        return float(z[m]), z[:m]
+
+    # ------------------------------------------------------------ bounds
+    def g(self, D: np.ndarray) -> np.ndarray:
+        """``g(d) = A G+ d`` for rows of ``D`` (K, dw) -> (K, R)."""
+        return D @ self.AGp.T
+
+    def upper_bounds(self, gD: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """``gamma <= max_r g_r / s_r`` with ``s = b - C y`` (all > 0). gD (K, R) -> (K,)."""
+        s = self.b - self.C @ y
+        return np.max(gD * (1.0 / s), axis=1)
+
+    # ------------------------------------------------------------ exact LP
+    def solve(self, d: np.ndarray) -> Solved:
+        """Exact ``gamma(d)`` for one direction by the (1 + m)-variable LP."""
+        R, m = self.C.shape
+        g = self.AGp @ d
+        if self._lp is None:
+            c = np.zeros(m + 1)
+            c[m] = 1.0
+            A = np.hstack([self.C, -self.b[:, None]])
+            lo = np.full(m + 1, -INF)
+            lo[m] = 0.0
+            self._lp = LinearProgram(c, A, np.full(R, -INF), -g, lo, np.full(m + 1, INF))
+            self._rows = np.arange(R, dtype=np.int32)
+            self._ninf = np.full(R, -INF)
+        else:
+            self._lp.set_row_bounds(self._rows, self._ninf, -g)
+        status, z, obj, rdual, _ = self._lp.solve()
+        self.n_lps += 1
+        if status != "optimal":
+            raise SolverError(f"gauge LP ended {status}: the grasp is not force closure")
+        t = float(z[m])
+        rows, cols = self._lp.basis()
+        lam = np.maximum(-rdual, 0.0)
+        return Solved(gamma=t, y=z[:m] / t if t > 0 else z[:m], lam=lam, rows=rows, cols=cols)
+
+    def certifier(self, sol: Solved):
+        """From an optimal basis: ``(H, T)`` with basic solution ``z(d) = T d`` and row
+        residuals ``H d`` (feasible where all ``<= 0``); None where the basis is singular."""
+        R, m = self.C.shape
+        M = np.hstack([self.C, -self.b[:, None]])  # rows of the LP
+        act = np.flatnonzero(sol.rows)
+        fixed = np.flatnonzero(sol.cols)
+        if len(act) + len(fixed) != m + 1:
+            return None
+        K = np.zeros((m + 1, m + 1))
+        K[: len(act)] = M[act]
+        for i, j in enumerate(fixed):
+            K[len(act) + i, j] = 1.0
+        rhs = np.zeros((m + 1, self.AGp.shape[1]))
+        rhs[: len(act)] = -self.AGp[act]
+        try:
+            T = np.linalg.solve(K, rhs)  # (m+1, dw)
+        except np.linalg.LinAlgError:
+            return None
+        H = M @ T + self.AGp  # (R, dw)
+        return H, T

@@ -1,0 +1,153 @@
+"""The one module that talks to HiGHS (highspy): small dense LPs with warm re-solves."""
+
+from __future__ import annotations
+
+import os
+import sys
+from contextlib import contextmanager
+
+import numpy as np
+
+from graspsim.errors import SolverError
+
+INF = float("inf")
+_BANNER_DONE = False
+
+
+@contextmanager
+def _quiet_fd1():
+    """Silence the banner HiGHS prints (to the C stdout) on its first use in a process."""
+    try:
+        sys.stdout.flush()
+        fd = os.dup(1)
+    except (OSError, ValueError):
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(fd, 1)
+        os.close(fd)
+
+
+def _new_highs():
+    global _BANNER_DONE
+    import highspy
+
+    if _BANNER_DONE:
+        h = highspy.Highs()
+    else:
+        with _quiet_fd1():
+            h = highspy.Highs()
+        _BANNER_DONE = True
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("log_to_console", False)
+    return h
+
+
+class LinearProgram:
+    """``min/max c.x  s.t.  row_lo <= A x <= row_hi,  col_lo <= x <= col_hi`` with a dense ``A``.
+
+    Keeps the HiGHS instance so that changing bounds, costs or coefficients and
+    solving again starts from the last basis.
+    """
+
+    def __init__(self, c, A, row_lo, row_hi, col_lo, col_hi, maximize: bool = False, presolve: bool = False):
+        import highspy
+
+        self._hs = highspy
+        A = np.asarray(A, dtype=float)
+        m, n = A.shape
+        lp = highspy.HighsLp()
+        lp.num_col_ = n
+        lp.num_row_ = m
+        lp.col_cost_ = np.asarray(c, float)
+        lp.col_lower_ = np.asarray(col_lo, float)
+        lp.col_upper_ = np.asarray(col_hi, float)
+        lp.row_lower_ = np.asarray(row_lo, float)
+        lp.row_upper_ = np.asarray(row_hi, float)
+        csc_start, csc_index, csc_value = _csc(A)
+        lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+        lp.a_matrix_.start_ = csc_start
+        lp.a_matrix_.index_ = csc_index
+        lp.a_matrix_.value_ = csc_value
+        lp.a_matrix_.num_col_ = n
+        lp.a_matrix_.num_row_ = m
+        lp.sense_ = highspy.ObjSense.kMaximize if maximize else highspy.ObjSense.kMinimize
+        h = _new_highs()
+        h.setOptionValue("presolve", "on" if presolve else "off")
+        h.setOptionValue("solver", "simplex")
+        h.setOptionValue("primal_feasibility_tolerance", 1e-10)
+        h.setOptionValue("dual_feasibility_tolerance", 1e-10)
+        status = h.passModel(lp)
+        if status == highspy.HighsStatus.kError:
+            raise SolverError("HiGHS rejected the LP model")
+        self.h = h
+        self.num_row, self.num_col = m, n
+        self.n_solves = 0
+
+    # -------------------------------------------------------------- changes
+    def set_row_bounds(self, rows, lo, hi) -> None:
+        rows = np.asarray(rows, dtype=np.int32)
+        self.h.changeRowsBounds(len(rows), rows, np.asarray(lo, float), np.asarray(hi, float))
+
+    def set_col_bounds(self, cols, lo, hi) -> None:
+        cols = np.asarray(cols, dtype=np.int32)
+        self.h.changeColsBounds(len(cols), cols, np.asarray(lo, float), np.asarray(hi, float))
+
+    def set_coeff(self, row: int, col: int, value: float) -> None:
+        self.h.changeCoeff(int(row), int(col), float(value))
+
+    def add_cols(self, cost, lo, hi, A_cols: np.ndarray) -> None:
+        """Append columns; ``A_cols`` is (num_row, k) dense."""
+        A_cols = np.asarray(A_cols, float)
+        start, index, value = _csc(A_cols)
+        k = A_cols.shape[1]
+        self.h.addCols(k, np.asarray(cost, float), np.asarray(lo, float), np.asarray(hi, float),
+                       len(value), start, index, value)
+        self.num_col += k
+
+    # -------------------------------------------------------------- solve
+    def solve(self):
+        """Solve; returns ``(status, x, objective, row_duals, col_duals)``.
+
+        status is ``"optimal"``, ``"infeasible"``, ``"unbounded"`` or raises SolverError.
+        """
+        self.h.run()
+        self.n_solves += 1
+        ms = self.h.getModelStatus()
+        MS = self._hs.HighsModelStatus
+        if ms == MS.kOptimal:
+            sol = self.h.getSolution()
+            return ("optimal", np.array(sol.col_value), self.h.getInfo().objective_function_value,
+                    np.array(sol.row_dual), np.array(sol.col_dual))
+        if ms == MS.kInfeasible:
+            return ("infeasible", None, None, None, None)
+        if ms in (MS.kUnbounded, MS.kUnboundedOrInfeasible):
+            return ("unbounded", None, None, None, None)
+        raise SolverError(f"HiGHS stopped with status {self.h.modelStatusToString(ms)}")
+
+    def basis(self) -> tuple[np.ndarray, np.ndarray]:
+        """Nonbasic masks ``(rows at a bound, cols at a bound)`` of the last optimal basis."""
+        b = self.h.getBasis()
+        basic = self._hs.HighsBasisStatus.kBasic
+        rows = np.array([s != basic for s in b.row_status], dtype=bool)
+        cols = np.array([s != basic for s in b.col_status], dtype=bool)
+        return rows, cols
+
+
+def _csc(A: np.ndarray):
+    nz = A != 0
+    counts = nz.sum(axis=0)
+    start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
+    rows, cols = np.nonzero(nz.T)  # column-major order
+    index = cols.astype(np.int32)
+    value = A.T[nz.T].astype(float)
+    return start, index, value
+
+
+def solve_lp(c, A, row_lo, row_hi, col_lo, col_hi, maximize=False):
+    """One-off LP solve (see :class:`LinearProgram`)."""
+    return LinearProgram(c, A, row_lo, row_hi, col_lo, col_hi, maximize=maximize).solve()

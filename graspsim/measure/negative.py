@@ -1,0 +1,102 @@
+"""The negative branch (eqs. 13-14): the least total helping push, by column generation.
+
+``min sum_k rho_k  s.t.  sum_k rho_k d_k = G x,  x`` in the effort set (W1: the
+fingers share one full finger's effort; or ``H=``: every finger at exactly
+``F_i``), ``rho >= 0``. The LP has one column per OWS point; only a few are
+ever nonzero. We solve it over a small set of columns and add the columns
+whose reduced cost ``1 - pi . d_k`` is negative (one matrix product over all
+points) until none is: the optimum of the full LP, exactly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from graspsim.errors import InvalidMeshError, InvalidInputError
+from graspsim.measure.forces import ForceModel
+from graspsim.measure.lp import INF, LinearProgram
+
+NEGATIVE_SETS = ("w1", "full")
+_ADD_PER_ROUND = 64
+
+
+def effort_rows(model: ForceModel, negative: str) -> tuple[np.ndarray, np.ndarray]:
+    """Equality rows ``E x = e`` of the effort set (measure.md: W1, or the literal H=)."""
+    if negative == "w1":
+        E = (model.effort / model.max_forces[:, None]).sum(axis=0, keepdims=True)
+        return E, np.ones(1)
+    if negative == "full":
+        return model.effort.copy(), model.max_forces.copy()
+    raise InvalidInputError(f"negative must be one of {list(NEGATIVE_SETS)}, got {negative!r}")
+
+
+def helping_force(model: ForceModel, D: np.ndarray, negative: str = "w1") -> tuple[float, np.ndarray, np.ndarray, int]:
+    """Least total helping force.
+
+    D : (K, dw) disturbance wrenches ``-z_k``. Returns ``(total, ks, rho, n_lps)``:
+    the optimum, the OWS points with nonzero ``rho`` and those ``rho`` [N].
+    """
+    dw, p = model.G.shape
+    K = D.shape[0]
+    E, e = effort_rows(model, negative)
+    As = model.A[model.side]
+    ns, ne = As.shape[0], E.shape[0]
+    # initial columns: the extreme OWS points along +-axes and a few fixed directions
+    rng = np.random.default_rng(0)
+    dirs = np.vstack([np.eye(dw), -np.eye(dw), rng.normal(size=(4 * dw, dw))])
+    scale = np.abs(D).max(axis=0)
+    scale[scale == 0] = 1.0
+    S = np.unique(np.argmax((dirs / scale) @ D.T, axis=1))
+    big = 1e3
+    nrow = dw + ns + ne
+    # columns: x (free) | artificials (+,-) for the equilibrium rows | rho_S
+    Ax = np.vstack([-model.G, As, E])
+    Aart = np.vstack([np.hstack([np.eye(dw), -np.eye(dw)]), np.zeros((ns + ne, 2 * dw))])
+    A = np.hstack([Ax, Aart])
+    c = np.concatenate([np.zeros(p), np.full(2 * dw, big)])
+    lo = np.concatenate([np.full(p, -INF), np.zeros(2 * dw)])
+    hi = np.full(p + 2 * dw, INF)
+    rlo = np.concatenate([np.zeros(dw), np.full(ns, -INF), e])
+    rhi = np.concatenate([np.zeros(dw), np.zeros(ns), e])
+    lp = LinearProgram(c, A, rlo, rhi, lo, hi)
+    cols = list(S)
+    lp.add_cols(np.ones(len(S)), np.zeros(len(S)), np.full(len(S), INF), _rho_cols(D[S], nrow))
+    n_lps = 0
+    in_set = np.zeros(K, dtype=bool)
+    in_set[S] = True
+    while True:
+        status, z, obj, rdual, _ = lp.solve()
+        n_lps += 1
+        if status != "optimal":
+            raise InvalidInputError(f"helping-force LP ended {status}")
+        pi = rdual[:dw]
+        rc = 1.0 - D @ pi
+        rc[in_set] = np.inf
+        new = np.flatnonzero(rc < -1e-12)
+        if new.size:
+            new = new[np.argsort(rc[new])[:_ADD_PER_ROUND]]
+            lp.add_cols(np.ones(len(new)), np.zeros(len(new)), np.full(len(new), INF), _rho_cols(D[new], nrow))
+            cols.extend(new.tolist())
+            in_set[new] = True
+            continue
+        art = z[p : p + 2 * dw]
+        if art.max() > 1e-12:
+            if big > 1e14:
+                raise InvalidMeshError(
+                    "no helping force can balance the grasp: the object's pushes do not span all "
+                    "wrenches (is the mesh open?)"
+                )
+            big *= 1e3
+            lp.h.changeColsCost(2 * dw, np.arange(p, p + 2 * dw, dtype=np.int32), np.full(2 * dw, big))
+            continue
+        break
+    rho = z[p + 2 * dw :]
+    ks = np.asarray(cols)
+    nz = rho > 0
+    return float(rho.sum()), ks[nz], rho[nz], n_lps
+
+
+def _rho_cols(Dk: np.ndarray, nrow: int) -> np.ndarray:
+    out = np.zeros((nrow, Dk.shape[0]))
+    out[: Dk.shape[1]] = Dk.T
+    return out

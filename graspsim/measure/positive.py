@@ -1,0 +1,134 @@
+"""The positive branch (eqs. 11-12): ``M = min_k rho(-z_k)`` exactly, in a few LPs.
+
+``M = 1 / max_k gamma(d_k)`` (see :mod:`graspsim.measure.gauge`). Each exact LP at
+one OWS point yields an optimal basis; that basis, as a *policy* for the internal
+force (``y'(d) = T_y d + tau y0``), brackets the gauge of every other point:
+
+    T_t . d  <=  gamma(d)  <=  T_t . d + max(0, max_r (H d)_r / s0_r)
+
+(lower: the basis is dual feasible, so ``T_t . d`` is a facet bound; upper: ``tau``
+is the least push toward the interior force ``y0`` that makes the policy feasible;
+both sides meet wherever the basis is optimal). Whole leaves of a box hierarchy
+over the OWS are bounded at once, then single points; a point is dropped once its
+upper bound is below the best lower bound, and the search ends when no undecided
+point is left: the result is exact (valid bounds, an exact LP at the end).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from graspsim.measure.gauge import GaugeSolver
+from graspsim.measure.tolerances import tol
+from graspsim.measure.tree import WrenchTree
+
+_LEAF_ROUNDS = 12  # most exact LPs spent at the leaf level
+_POINT_PHASE = 3000  # go to per-point bounds once this few points are undecided
+
+
+class _Policy:
+    """The bracket of one optimal basis: lower ``D @ t``, upper ``lower + max(0, max_r D @ Q_r)``."""
+
+    def __init__(self, t: np.ndarray, Q: np.ndarray):
+        self.t, self.Q = t, Q
+
+    def bracket(self, Dsub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        lo = Dsub @ self.t
+        viol = np.max(Dsub @ self.Q.T, axis=1)
+        return lo, lo + np.maximum(viol, 0.0)
+
+    def leaf_upper(self, tree: WrenchTree) -> np.ndarray:
+        lo = tree.centers @ self.t + tree.halves @ np.abs(self.t)
+        return lo + np.maximum(tree.max_dot(self.Q), 0.0)
+
+
+def max_gauge(solver: GaugeSolver, D: np.ndarray, y0: np.ndarray, tree: WrenchTree | None = None) -> tuple[float, int]:
+    """``(max_k gamma(D[k]), argmax k)`` for a force-closure grasp with interior force ``y0``.
+
+    ``tree`` (a :class:`WrenchTree` over ``D``) lets whole leaves be bounded and dropped
+    before any per-point work.
+    """
+    s0 = solver.b - solver.C @ y0
+    Q0 = solver.AGp / s0[:, None]  # the constant policy y = y0
+    done = np.zeros(len(D), dtype=bool)  # an exact LP was solved there
+    state = {"low": -np.inf, "k": -1}
+    policies: list[_Policy] = []
+
+    def raise_low(value: float, k: int, force: bool = False) -> None:
+        if force or value > state["low"] * (1.0 + tol.prune) or state["k"] < 0:
+            state["low"], state["k"] = float(value), int(k)
+
+    def solve_at(k: int) -> _Policy | None:
+        sol = solver.solve(D[k])
+        done[k] = True
+        if sol.gamma >= state["low"] or k == state["k"]:
+            raise_low(sol.gamma, k, force=True)
+        cert = solver.certifier(sol)
+        if cert is None:
+            return None
+        H, T = cert
+        pol = _Policy(T[solver.m], H / s0[:, None])
+        policies.append(pol)
+        return pol
+
+    if tree is None:
+        alive = np.arange(len(D))
+    else:
+        leaf_ub = tree.max_dot(Q0)
+        sizes = np.diff(tree.starts)
+        for _ in range(_LEAF_ROUNDS):
+            live = np.flatnonzero(leaf_ub > state["low"] * (1.0 + tol.prune))
+            if sizes[live].sum() <= _POINT_PHASE:
+                break
+            leaf = int(live[np.argmax(leaf_ub[live])])
+            pts = tree.points(np.array([leaf]))
+            ub = _point_upper(D[pts], Q0, policies)
+            ub[done[pts]] = -np.inf
+            if not np.isfinite(ub).any():
+                leaf_ub[leaf] = state["low"]
+                continue
+            pol = solve_at(int(pts[np.argmax(ub)]))
+            if pol is not None:
+                lo = D @ pol.t  # its facet bounds every point from below (cheap: K x dw)
+                j = int(np.argmax(lo))
+                raise_low(lo[j], j)
+                leaf_ub = np.minimum(leaf_ub, pol.leaf_upper(tree))
+        live = np.flatnonzero(leaf_ub > state["low"] * (1.0 + tol.prune))
+        alive = tree.points(live)
+        if state["k"] >= 0 and tree.leaf_of[state["k"]] not in set(live.tolist()):
+            alive = np.append(alive, state["k"])
+
+    Da = D[alive]
+    upper = _point_upper(Da, Q0, [])
+    exact = np.zeros(len(alive), dtype=bool)
+    for pol in policies[-8:]:
+        _apply(pol, Da, upper, exact, alive, raise_low)
+    while True:
+        keep = (upper > state["low"] * (1.0 + tol.prune)) | (alive == state["k"])
+        alive, upper, exact, Da = alive[keep], upper[keep], exact[keep], Da[keep]
+        open_ = ~(done[alive] | exact)
+        if not open_.any():
+            break
+        i = int(np.flatnonzero(open_)[np.argmax(upper[open_])])
+        pol = solve_at(int(alive[i]))
+        exact[i] = True
+        if pol is not None:
+            _apply(pol, Da, upper, exact, alive, raise_low)
+    return state["low"], state["k"]
+
+
+def _point_upper(Dsub: np.ndarray, Q0: np.ndarray, policies) -> np.ndarray:
+    ub = np.max(Dsub @ Q0.T, axis=1)
+    for pol in policies:
+        ub = np.minimum(ub, pol.bracket(Dsub)[1])
+    return ub
+
+
+def _apply(pol: _Policy, Da, upper, exact, alive, raise_low) -> None:
+    """Tighten the alive points' upper bounds with a policy; mark where it is exact."""
+    lo, hi = pol.bracket(Da)
+    np.minimum(upper, hi, out=upper)
+    tight = hi - lo <= tol.certify * np.maximum(np.abs(lo), 1e-300)
+    exact |= tight
+    j = int(np.argmax(lo))
+    raise_low(lo[j], alive[j])

@@ -1,0 +1,138 @@
+"""The literal route: paper eqs. 11-14 as written, one HiGHS LP per OWS point.
+
+It is the reference the fast route is tested against and the speed baseline.
+``generators="primitive"`` writes the a-GWS through its primitive wrenches
+(``w = sum a_ij w_ij``, ``sum_j a_ij <= 1``: eq. 3, which is the Minkowski-sum hull
+of eq. 4 with each finger's set ``{0, w_i1, ..., w_is}``); ``generators="minkowski"``
+enumerates the ``(s+1)^n`` Minkowski points ``v_j`` and uses eq. 12 verbatim
+(small grasps only).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from graspsim.errors import InvalidInputError
+from graspsim.measure.closure import is_force_closure
+from graspsim.measure.forces import ForceModel
+from graspsim.measure.lp import INF, LinearProgram
+from graspsim.measure.negative import NEGATIVE_SETS
+from graspsim.measure.quality import FatalSpot, HelpingForce, Quality, prepare
+from graspsim.measure.tolerances import tol
+
+MAX_MINKOWSKI_POINTS = 200_000
+
+
+def minkowski_points(model: ForceModel) -> np.ndarray:
+    """All sums of one point of each finger's set ``{0, w_i1, ..., w_is}``: ((s+1)^n, dw)."""
+    sets = [np.vstack([np.zeros((1, model.dw)), P]) for P in model.primitives]
+    count = int(np.prod([len(s) for s in sets]))
+    if count > MAX_MINKOWSKI_POINTS:
+        raise InvalidInputError(
+            f"{count} Minkowski points are too many to enumerate (limit {MAX_MINKOWSKI_POINTS}); "
+            "use fewer contacts or edges, or generators='primitive'"
+        )
+    out = np.zeros((1, model.dw))
+    for s in sets:
+        out = (out[:, None, :] + s[None, :, :]).reshape(-1, model.dw)
+    return out
+
+
+def rho_lps(model: ForceModel, D: np.ndarray, generators: str = "primitive") -> np.ndarray:
+    """``rho(d)`` over the bounded a-GWS for every row of ``D``, one LP each (eq. 12)."""
+    dw = model.dw
+    if generators == "primitive":
+        W = np.vstack(model.primitives).T  # (dw, N)
+        sizes = [len(P) for P in model.primitives]
+        N = W.shape[1]
+        # rows: dw equilibrium rows, then one cap row per finger
+        A = np.zeros((dw + len(sizes), N + 1))
+        A[:dw, :N] = W
+        start = 0
+        for i, s in enumerate(sizes):
+            A[dw + i, start : start + s] = 1.0
+            start += s
+        rlo = np.concatenate([np.zeros(dw), np.full(len(sizes), -INF)])
+        rhi = np.concatenate([np.zeros(dw), np.ones(len(sizes))])
+    elif generators == "minkowski":
+        V = minkowski_points(model).T
+        N = V.shape[1]
+        A = np.zeros((dw + 1, N + 1))
+        A[:dw, :N] = V
+        A[dw, :N] = 1.0
+        rlo = np.concatenate([np.zeros(dw), [1.0]])
+        rhi = rlo.copy()
+    else:
+        raise InvalidInputError(f"generators must be 'primitive' or 'minkowski', got {generators!r}")
+    A[:dw, N] = -D[0]
+    c = np.zeros(N + 1)
+    c[N] = 1.0
+    lp = LinearProgram(c, A, rlo, rhi, np.zeros(N + 1), np.full(N + 1, INF), maximize=True)
+    out = np.empty(len(D))
+    for k, d in enumerate(D):
+        if k:
+            for r in range(dw):
+                lp.set_coeff(r, N, -d[r])
+        status, z, obj, *_ = lp.solve()
+        out[k] = obj if status == "optimal" else np.inf
+    return out
+
+
+def helping_lp(model: ForceModel, D: np.ndarray, negative: str = "w1") -> tuple[float, np.ndarray]:
+    """Eqs. 13-14 as one LP over every OWS point: ``(min sum rho, rho)``."""
+    if negative not in NEGATIVE_SETS:
+        raise InvalidInputError(f"negative must be one of {list(NEGATIVE_SETS)}, got {negative!r}")
+    dw = model.dw
+    W = np.vstack(model.primitives).T
+    sizes = [len(P) for P in model.primitives]
+    N, K = W.shape[1], D.shape[0]
+    groups = [np.ones(N)] if negative == "w1" else []
+    if negative == "full":
+        start = 0
+        for s in sizes:
+            g = np.zeros(N)
+            g[start : start + s] = 1.0
+            groups.append(g)
+            start += s
+    A = np.zeros((dw + len(groups), K + N))
+    A[:dw, :K] = D.T
+    A[:dw, K:] = -W
+    for i, g in enumerate(groups):
+        A[dw + i, K:] = g
+    rlo = np.concatenate([np.zeros(dw), np.ones(len(groups))])
+    c = np.concatenate([np.ones(K), np.zeros(N)])
+    lp = LinearProgram(c, A, rlo, rlo.copy(), np.zeros(K + N), np.full(K + N, INF))
+    status, z, obj, *_ = lp.solve()
+    if status != "optimal":
+        raise InvalidInputError(f"helping-force LP ended {status} (is the mesh open?)")
+    return float(obj), z[:K]
+
+
+def reference_quality(ows, contacts, edges: int = 8, *, negative: str = "w1", generators: str = "primitive",
+                      points=None, surface_tol=None) -> Quality:
+    """M by the literal route (slow: one LP per OWS point). ``points``: optional subset of OWS indices."""
+    t0 = time.perf_counter()
+    contacts = list(contacts)
+    model = prepare(ows, contacts, edges, surface_tol)
+    idx = np.arange(len(ows)) if points is None else np.asarray(points)
+    D = -ows.wrenches[idx]
+    zero = tol.zero * model.scale
+    if is_force_closure(contacts, ows.origin, edges):
+        rho = rho_lps(model, D, generators)
+        i = int(np.argmin(rho))
+        k = int(idx[i])
+        M = float(rho[i])
+        fatal = FatalSpot(int(ows.faces[k]), ows.points[k].copy(), M * ows.directions[k])
+        return Quality(M, True, fatal, (), 0.0, M, time.perf_counter() - t0, len(D), "reference", negative,
+                       {"fatal_index": k, "rho": rho})
+    total, rho = helping_lp(model, D, negative)
+    nz = np.flatnonzero(rho > zero * 1e-3)
+    helping = tuple(HelpingForce(int(ows.faces[idx[i]]), ows.points[idx[i]].copy(), rho[i] * ows.directions[idx[i]])
+                    for i in nz[np.argsort(-rho[nz])])
+    total = 0.0 if total <= zero else total
+    return Quality(-total, False, None, helping, total, 0.0, time.perf_counter() - t0, 1, "reference", negative,
+                   {"rho_all": rho})
+
+

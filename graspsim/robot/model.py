@@ -1,0 +1,174 @@
+"""Load the arm + hand MJCF and build a scene with an object (``mujoco.MjSpec``).
+
+The default model is ``models/arm_hand.xml`` at the repository root; a copy ships
+inside the package (``graspsim/robot/data/arm_hand.xml``) for non-editable installs
+and is used when the repository file is absent. ``tests/test_robot_model.py``
+checks that the two are identical.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from graspsim.errors import RobotError
+from graspsim.robot.pose import as_pose, matrix_to_quat
+
+MODEL_NAME = "arm_hand.xml"
+FINGERS = (1, 2, 3)
+FINGER_JOINTS = ("spread", "prox", "dist")
+ARM_JOINTS = tuple(f"a{k}" for k in range(1, 8))
+OBJECT_NAME = "object"
+#: Collision bits: hand geoms have contype 2, arm geoms 4 (see the MJCF header).
+OBJECT_CONAFFINITY = 6
+#: Where an object's local origin goes when no pose is given [m, world]: 0.1 m in
+#: front of the palm at the ``home`` keyframe.
+DEFAULT_OBJECT_POSITION = np.array([0.75, 0.0, 0.55])
+
+
+def default_model_path() -> Path:
+    """The repository's ``models/arm_hand.xml``, else the copy shipped in the package."""
+    repo = Path(__file__).resolve().parents[2] / "models" / MODEL_NAME
+    if repo.is_file():
+        return repo
+    packaged = Path(__file__).resolve().parent / "data" / MODEL_NAME
+    if packaged.is_file():
+        return packaged
+    raise RobotError(f"robot model not found: looked for {repo} and {packaged}")
+
+
+def load_spec(path: str | Path | None = None) -> mujoco.MjSpec:
+    """Parse the MJCF at ``path`` (default :func:`default_model_path`) into an ``MjSpec``."""
+    path = Path(path) if path is not None else default_model_path()
+    if not path.is_file():
+        raise RobotError(f"robot model file not found: {path}")
+    try:
+        return mujoco.MjSpec.from_file(str(path))
+    except Exception as exc:  # mujoco raises ValueError with the parser's message
+        raise RobotError(f"cannot parse robot model {path}: {exc}") from exc
+
+
+def add_object(spec: mujoco.MjSpec, mesh, pose=None, scale: float = 1.0) -> None:
+    """Add a static mesh body ``object`` to ``spec`` in place.
+
+    mesh : trimesh.Trimesh or path to any file trimesh reads; vertices times ``scale``
+        must be metres. pose : see :func:`graspsim.robot.pose.as_pose`; maps mesh
+        coordinates to world; default: translation :data:`DEFAULT_OBJECT_POSITION`.
+    MuJoCo collides with the mesh's convex hull (see docs/robot.md).
+    """
+    from graspsim.meshio import as_trimesh
+
+    tm = as_trimesh(mesh)
+    R, t = (np.eye(3), DEFAULT_OBJECT_POSITION.copy()) if pose is None else as_pose(pose, "object pose")
+    verts = np.asarray(tm.vertices, dtype=float) * float(scale)
+    faces = np.asarray(tm.faces, dtype=np.int32)
+    m = spec.add_mesh()
+    m.name = OBJECT_NAME
+    m.uservert = verts.ravel().tolist()
+    m.userface = faces.ravel().tolist()
+    m.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL
+    body = spec.worldbody.add_body()
+    body.name = OBJECT_NAME
+    body.pos = t
+    body.quat = matrix_to_quat(R)
+    geom = body.add_geom()
+    geom.name = OBJECT_NAME
+    geom.type = mujoco.mjtGeom.mjGEOM_MESH
+    geom.meshname = OBJECT_NAME
+    geom.contype = 0
+    geom.conaffinity = OBJECT_CONAFFINITY
+    geom.rgba = [0.3, 0.55, 0.9, 0.6]
+
+
+def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
+    """Compile, turning MuJoCo's errors into :class:`RobotError`."""
+    try:
+        return spec.compile()
+    except Exception as exc:
+        raise RobotError(f"cannot compile the robot scene: {exc}") from exc
+
+
+@dataclass(frozen=True)
+class Finger:
+    """Indices and limits of one finger, read from the model.
+
+    number : 1, 2 or 3. site : id of site ``tip{number}``. joints : 3 joint ids
+    (spread, prox, dist). qpos : (3,) int qpos addresses. dofs : (3,) int dof
+    addresses. torque_low, torque_high : (3,) float [N m], the actuators'
+    forcerange times gear (torque_low <= 0 <= torque_high). tip_radius : [m].
+    """
+
+    number: int
+    site: int
+    joints: tuple[int, ...]
+    qpos: np.ndarray
+    dofs: np.ndarray
+    torque_low: np.ndarray
+    torque_high: np.ndarray
+    tip_radius: float
+    geoms: tuple[int, ...]
+
+
+def read_fingers(model: mujoco.MjModel) -> tuple[Finger, ...]:
+    """The three fingers of ``model`` (see the naming conventions in docs/robot.md)."""
+    return tuple(_read_finger(model, i) for i in FINGERS)
+
+
+def _read_finger(model: mujoco.MjModel, i: int) -> Finger:
+    site = _id(model, mujoco.mjtObj.mjOBJ_SITE, f"tip{i}")
+    joints = tuple(_id(model, mujoco.mjtObj.mjOBJ_JOINT, f"f{i}_{j}") for j in FINGER_JOINTS)
+    low, high = np.zeros(3), np.zeros(3)
+    for k, jid in enumerate(joints):
+        low[k], high[k] = _torque_limits(model, jid)
+    tip = _id(model, mujoco.mjtObj.mjOBJ_GEOM, f"tip{i}_geom")
+    if model.geom_type[tip] != mujoco.mjtGeom.mjGEOM_SPHERE:
+        raise RobotError(f"geom tip{i}_geom must be a sphere (the rounded fingertip)")
+    bodies = _subtree(model, model.jnt_bodyid[joints[0]])
+    geoms = tuple(g for g in range(model.ngeom) if model.geom_bodyid[g] in bodies)
+    return Finger(
+        number=i,
+        site=site,
+        joints=joints,
+        qpos=np.array([model.jnt_qposadr[j] for j in joints]),
+        dofs=np.array([model.jnt_dofadr[j] for j in joints]),
+        torque_low=low,
+        torque_high=high,
+        tip_radius=float(model.geom_size[tip, 0]),
+        geoms=geoms,
+    )
+
+
+def _torque_limits(model: mujoco.MjModel, joint: int) -> tuple[float, float]:
+    """Torque range [N m] of the force-limited actuator driving ``joint``."""
+    name = model.joint(joint).name
+    for a in range(model.nu):
+        if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT and model.actuator_trnid[a, 0] == joint:
+            if not model.actuator_forcelimited[a]:
+                break
+            gear = float(model.actuator_gear[a, 0])
+            lo, hi = sorted(gear * model.actuator_forcerange[a])
+            if not lo < 0 < hi:
+                raise RobotError(f"actuator of joint {name} has torque range [{lo}, {hi}] not containing 0")
+            return lo, hi
+    raise RobotError(
+        f"joint {name} has no force-limited actuator; the torque limit must be an actuator "
+        f"forcerange in the model"
+    )
+
+
+def _subtree(model: mujoco.MjModel, root: int) -> set[int]:
+    bodies = {root}
+    for b in range(root + 1, model.nbody):
+        if model.body_parentid[b] in bodies:
+            bodies.add(b)
+    return bodies
+
+
+def _id(model: mujoco.MjModel, kind, name: str) -> int:
+    i = mujoco.mj_name2id(model, kind, name)
+    if i < 0:
+        raise RobotError(f"the robot model has no {kind.name[6:].lower()} named {name!r}")
+    return int(i)

@@ -1,0 +1,190 @@
+"""One grasp step: IK -> fingertip Jacobians -> F_i (eq. 10) -> contacts -> measure M.
+
+Frames: the object mesh, the contact ``targets`` and the returned ``Contact`` s are in
+the OBJECT frame (the mesh's own coordinates, scaled to metres), the frame of its
+:class:`graspsim.ObjectWrenchSpace`; ``palm_pose`` and joint-space results are in the
+world frame. ``Robot.with_object(mesh, pose)`` places the object with ``pose``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from graspsim.errors import RobotError
+from graspsim.robot.collision import Penetration, penetration
+from graspsim.robot.forces import FingerForce, finger_jacobian, max_contact_force
+from graspsim.robot.ik import HandIK, IKResult
+from graspsim.robot.model import (
+    DEFAULT_OBJECT_POSITION, OBJECT_NAME, add_object, compile_spec, load_spec, read_fingers,
+)
+from graspsim.robot.pose import as_pose
+from graspsim.robot.targets import as_targets
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """Everything one pipeline step found.
+
+    q : (nq,) float [rad] joint angles. residuals : (3,) float [m] tip-site errors.
+    forces : (3,) float [N] F_i per finger (0 for a singular finger). finger_forces :
+    the per-finger :class:`FingerForce` evidence. contacts : tuple of
+    ``graspsim.Contact`` (object frame), singular fingers left out. quality :
+    ``graspsim.Quality`` or None (measure skipped). penetration : worst overlap
+    (:class:`Penetration`). iterations, converged, unreachable : from IK. singular :
+    finger numbers whose F_i is 0 (see graspsim.robot.forces). palm_error : (m, rad).
+    time_s : wall time of the step; timings : seconds per stage.
+    """
+
+    q: np.ndarray
+    residuals: np.ndarray
+    forces: np.ndarray
+    finger_forces: tuple[FingerForce, ...]
+    contacts: tuple
+    quality: object | None
+    penetration: Penetration
+    iterations: int
+    converged: bool
+    unreachable: tuple[int, ...]
+    singular: tuple[int, ...]
+    palm_error: tuple[float, float]
+    time_s: float
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def measure(self) -> float | None:
+        """Signed grasp measure M [N], or None when not computed."""
+        return None if self.quality is None else float(self.quality.value)
+
+
+class Robot:
+    """The arm + hand model, optionally with an object in the scene.
+
+    Build with :meth:`load`; add an object with :meth:`with_object` (returns a new
+    Robot); evaluate a grasp with :meth:`step`. ``ik_options`` go to :class:`HandIK`.
+    """
+
+    def __init__(self, path: Path | None, spec: mujoco.MjSpec, mesh=None, pose=None, **ik_options) -> None:
+        self.path = path
+        self.spec = spec
+        self.model = compile_spec(spec)
+        self.data = mujoco.MjData(self.model)
+        self.fingers = read_fingers(self.model)
+        self.ik = HandIK(self.model, self.fingers, **ik_options)
+        self.mesh = mesh
+        self.object_pose = pose if pose is not None else (np.eye(3), np.zeros(3))
+        self._ik_options = ik_options
+        self._ows = None
+        self.object_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, OBJECT_NAME)
+
+    @classmethod
+    def load(cls, path: str | Path | None = None, **ik_options) -> "Robot":
+        """Load ``path`` (default ``models/arm_hand.xml``, see graspsim.robot.model)."""
+        return cls(None if path is None else Path(path), load_spec(path), **ik_options)
+
+    @property
+    def q_home(self) -> np.ndarray:
+        """(nq,) float [rad], the ``home`` keyframe (IK cold start)."""
+        return self.ik.q_home.copy()
+
+    def with_object(self, mesh, pose=None, scale: float = 1.0) -> "Robot":
+        """A new Robot whose scene holds ``mesh`` (trimesh.Trimesh or path; vertices x
+        ``scale`` in metres) at ``pose`` (object -> world; default: origin at
+        ``DEFAULT_OBJECT_POSITION``, axes as the world's)."""
+        from graspsim.meshio import as_trimesh
+
+        tm = as_trimesh(mesh).copy()
+        tm.apply_scale(float(scale))
+        R, t = (np.eye(3), DEFAULT_OBJECT_POSITION.copy()) if pose is None else as_pose(pose, "object pose")
+        spec = load_spec(self.path)
+        add_object(spec, tm, (t, R))
+        return Robot(self.path, spec, mesh=tm, pose=(R, t), **self._ik_options)
+
+    @property
+    def ows(self):
+        """The object's ``graspsim.ObjectWrenchSpace`` (object frame), built on first use."""
+        if self.mesh is None:
+            raise RobotError("this robot has no object: call robot.with_object(mesh, pose) first")
+        if self._ows is None:
+            from graspsim import ObjectWrenchSpace
+
+            self._ows = ObjectWrenchSpace.from_mesh(self.mesh)
+        return self._ows
+
+    def step(
+        self,
+        targets,
+        palm_pose=None,
+        q0=None,
+        *,
+        friction: float = 0.3,
+        edges: int = 8,
+        measure: bool = True,
+        strict: bool = False,
+    ) -> StepResult:
+        """Evaluate one grasp.
+
+        targets : 3 contacts (fingers 1, 2, 3), each a ``(point (3,), outward normal (3,))``
+            pair or an object with ``.point`` / ``.normal``, object frame [m].
+        palm_pose : None or a world pose of site ``palm`` (see graspsim.robot.pose).
+        q0 : (nq,) warm start (e.g. the previous step's ``q``); default the home pose.
+        friction : mu of the returned contacts. measure : compute M when an object is
+        loaded. strict : raise ``UnreachableError`` when IK does not converge.
+        """
+        t0 = time.perf_counter()
+        points, normals = as_targets(targets, len(self.fingers))
+        R, t = self.object_pose
+        pw, nw = points @ R.T + t, normals @ R.T
+        radii = np.array([f.tip_radius for f in self.fingers])
+        palm = None if palm_pose is None else as_pose(palm_pose, "palm pose")
+        ik: IKResult = self.ik.solve(pw + radii[:, None] * nw, palm, q0, strict=strict)
+        t_ik = time.perf_counter()
+        self.data.qpos[:] = ik.q
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_comPos(self.model, self.data)
+        ff = tuple(
+            max_contact_force(finger_jacobian(self.model, self.data, f), n, f.torque_low, f.torque_high)
+            for f, n in zip(self.fingers, nw)
+        )
+        t_f = time.perf_counter()
+        pen = self._penetration()
+        t_c = time.perf_counter()
+        contacts, quality = self._measure(points, normals, ff, friction, edges, measure)
+        t_m = time.perf_counter()
+        return StepResult(
+            q=ik.q,
+            residuals=ik.residuals,
+            forces=np.array([x.force for x in ff]),
+            finger_forces=ff,
+            contacts=contacts,
+            quality=quality,
+            penetration=pen,
+            iterations=ik.iterations,
+            converged=ik.converged,
+            unreachable=ik.unreachable,
+            singular=tuple(f.number for f, x in zip(self.fingers, ff) if x.singular),
+            palm_error=ik.palm_error,
+            time_s=t_m - t0,
+            timings={"ik": t_ik - t0, "forces": t_f - t_ik, "collision": t_c - t_f, "measure": t_m - t_c},
+        )
+
+    def _penetration(self) -> Penetration:
+        if self.object_geom < 0:
+            return Penetration(0.0, np.zeros(len(self.fingers)), 0.0, "")
+        return penetration(self.model, self.data, self.fingers, self.object_geom)
+
+    def _measure(self, points, normals, ff, friction, edges, measure):
+        try:
+            from graspsim import Contact, grasp_quality
+        except ImportError:  # measure core not installed: contacts only
+            return (), None
+        contacts = tuple(
+            Contact(p, n, friction, x.force) for p, n, x in zip(points, normals, ff) if not x.singular
+        )
+        if not measure or self.mesh is None or not contacts:
+            return contacts, None
+        return contacts, grasp_quality(self.ows, contacts, edges)

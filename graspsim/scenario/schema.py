@@ -1,0 +1,193 @@
+"""The parsed form of a scenario file (schema version 1): frozen value types.
+
+Lengths are metres, forces newtons. Vectors are tuples of floats of the
+object's dimension (2 for a planar shape or polygon, 3 for a mesh). The
+file format is documented in docs/scenarios.md.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+#: The newest schema version this graspsim reads.
+SCHEMA_VERSION = 1
+
+Vector = tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    """The grasped object: exactly one of a built-in shape, a polygon or a mesh file.
+
+    kind : ``"shape"`` | ``"polygon"`` | ``"mesh"``.
+    shape : built-in shape name (graspsim.shapes.SHAPES) when kind is "shape"; params its parameters [m].
+    polygon : ((x, y), ...) vertices [m] when kind is "polygon" (for "shape", the built vertices).
+    mesh : resolved path of the mesh file when kind is "mesh".
+    scale : factor applied to the object's coordinates (not to contacts or origin).
+    """
+
+    kind: str
+    shape: str | None = None
+    params: Mapping[str, float] = field(default_factory=dict)
+    polygon: tuple[Vector, ...] | None = None
+    mesh: Path | None = None
+    scale: float = 1.0
+
+    @property
+    def dim(self) -> int:
+        """2 for shapes and polygons, 3 for meshes."""
+        return 3 if self.kind == "mesh" else 2
+
+
+@dataclass(frozen=True)
+class MeasureSpec:
+    """How the measure is computed.
+
+    origin : (dim,) torque origin [m], or None for the default (centroid / centre of mass).
+    friction, max_force : defaults for contacts that do not set their own [-], [N].
+    edges : friction-pyramid edges (3D; always 2 in 2D). points : OWS points "exact" | "centroid".
+    torque_scale : length [m] dividing torques in the inscribed-ball baseline, or None.
+    snap_tolerance : the largest distance [m] a contact may lie off the surface (it is moved onto it).
+    negative : set used by the negative branch, "w1" (continuous, default) or "full" (eq. 4 literally).
+    """
+
+    origin: Vector | None = None
+    friction: float = 0.3
+    max_force: float = 1.0
+    edges: int = 8
+    points: str = "exact"
+    torque_scale: float | None = None
+    snap_tolerance: float = 1e-6
+    negative: str = "w1"
+
+
+@dataclass(frozen=True)
+class PathSpec:
+    """A straight contact path: ``point + value * direction``, ``value`` the named sweep parameter [m].
+
+    direction : (dim,) unit vector. project : move each point onto the nearest surface point
+    whatever its distance (needed on curved surfaces); otherwise it must stay within snap_tolerance.
+    """
+
+    parameter: str
+    direction: Vector
+    project: bool = False
+
+
+@dataclass(frozen=True)
+class ContactSpec:
+    """One contact. normal None means "the object's outward normal at the nearest surface point"."""
+
+    name: str
+    point: Vector
+    normal: Vector | None
+    friction: float
+    max_force: float
+    path: PathSpec | None = None
+
+    def point_at(self, params: Mapping[str, float]) -> Vector:
+        """The contact point [m] for the sweep parameter values ``params``."""
+        if self.path is None:
+            return self.point
+        s = params[self.path.parameter]
+        return tuple(p + s * d for p, d in zip(self.point, self.path.direction))
+
+
+@dataclass(frozen=True)
+class SweepParameter:
+    """One swept parameter: its name, its values in order, and their unit (for columns and axes)."""
+
+    name: str
+    values: tuple[float, ...]
+    unit: str = "m"
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """The swept parameters, combined as a full grid (``"grid"``) or element-wise (``"zip"``)."""
+
+    parameters: tuple[SweepParameter, ...] = ()
+    mode: str = "grid"
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.parameters)
+
+    def __len__(self) -> int:
+        if not self.parameters:
+            return 1
+        if self.mode == "zip":
+            return len(self.parameters[0].values)
+        n = 1
+        for p in self.parameters:
+            n *= len(p.values)
+        return n
+
+    def points(self) -> Iterator[dict[str, float]]:
+        """Parameter values of each step, in order (one empty dict when nothing is swept)."""
+        if not self.parameters:
+            yield {}
+            return
+        values = [p.values for p in self.parameters]
+        combos = zip(*values) if self.mode == "zip" else itertools.product(*values)
+        for combo in combos:
+            yield dict(zip(self.names, combo))
+
+    def unit(self, name: str) -> str | None:
+        for p in self.parameters:
+            if p.name == name:
+                return p.unit
+        return None
+
+
+@dataclass(frozen=True)
+class PlotSpec:
+    """What to plot: ``y`` columns (one panel each) against column ``x``.
+
+    y empty : the default, chosen by the runner from the step's columns (``measure`` and
+    ``inscribed_ball`` for the measure step). x_unit : display unit of a length axis
+    ("m", "cm", "mm"); file : PNG name in the run folder.
+    """
+
+    x: str
+    y: tuple[str, ...] = ("measure",)
+    x_unit: str | None = None
+    title: str | None = None
+    file: str = "sweep.png"
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One sweep, as read from a scenario file.
+
+    robot, palm, grasp : the reserved sections, as validated by the code that registered a reader
+    for them (see graspsim.scenario.loader.register_section), or their raw tables; None when absent.
+    sha256 : hash of the file's bytes (None for a scenario built from a dict).
+    """
+
+    version: int
+    name: str
+    title: str
+    description: str
+    source: Path | None
+    object: ObjectSpec
+    measure: MeasureSpec
+    contacts: tuple[ContactSpec, ...]
+    sweep: SweepSpec
+    plot: PlotSpec | None
+    robot: object = None
+    palm: object = None
+    grasp: object = None
+    sha256: str | None = None
+
+    @property
+    def dim(self) -> int:
+        return self.object.dim
+
+    @property
+    def base_dir(self) -> Path:
+        """Folder that relative paths in the file are resolved against."""
+        return self.source.parent if self.source is not None else Path.cwd()

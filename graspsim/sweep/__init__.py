@@ -1,0 +1,24 @@
+"""Sweeps: run a scenario's steps into a folder (results.csv, meta.json, plots), and the paper replay registry.
+
+Pipeline: scenario -> :func:`make_step` (a :class:`Step` per scenario kind) ->
+:func:`run_sweep` (rows flushed to ``results.csv`` as each step finishes) ->
+:func:`plot_sweep`. Paper experiments combine several runs into figures and
+are listed in :mod:`graspsim.sweep.experiments`.
+"""
+
+from graspsim.sweep.output import prepare_out_dir
+from graspsim.sweep.plots import plot_sweep, read_csv
+from graspsim.sweep.runner import SweepResult, run_sweep
+from graspsim.sweep.step import Step, make_step, register_step, registered_steps
+
+__all__ = [
+    "Step",
+    "SweepResult",
+    "make_step",
+    "plot_sweep",
+    "prepare_out_dir",
+    "read_csv",
+    "register_step",
+    "registered_steps",
+    "run_sweep",
+]

@@ -1,0 +1,126 @@
+"""The grasp-measure step: contacts given directly on the object (no robot), M and the inscribed ball.
+
+Per step: each contact is placed at its point (moved along its path by the
+sweep parameter), snapped onto the nearest surface point, given the surface's
+outward normal there (unless the file sets one), and the measure M, force
+closure, the fatal spot, the helping force and the inscribed-ball baseline are
+computed. The object wrench space is built once per sweep.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+
+import numpy as np
+
+from graspsim.errors import ScenarioError
+from graspsim.scenario.schema import Scenario
+from graspsim.sweep.step import Value
+
+AXES = "xyz"
+
+
+def build_ows(scenario: Scenario):
+    """The ObjectWrenchSpace of the scenario's object about its torque origin."""
+    from graspsim import ObjectWrenchSpace
+
+    obj, m = scenario.object, scenario.measure
+    if obj.kind == "mesh":
+        mesh = obj.mesh
+        if obj.scale != 1.0:
+            from graspsim.meshio import as_trimesh
+
+            mesh = as_trimesh(obj.mesh).copy()
+            mesh.apply_scale(obj.scale)
+        return ObjectWrenchSpace.from_mesh(mesh, origin=m.origin, points=m.points)
+    return ObjectWrenchSpace.from_polygon(np.asarray(obj.polygon, dtype=float), origin=m.origin, points=m.points)
+
+
+class MeasureStep:
+    """Step computing the measure of the scenario's contacts at given sweep parameter values."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        used = {c.path.parameter for c in scenario.contacts if c.path is not None}
+        unused = [n for n in scenario.sweep.names if n not in used]
+        if unused:
+            raise ScenarioError(
+                f"{self._src}: sweep parameter(s) {', '.join(map(repr, unused))} move no contact; "
+                "name them in a [contacts.path] parameter or remove them"
+            )
+        self.ows = build_ows(scenario)
+        d = scenario.dim
+        ax = AXES[:d]
+        self.columns: tuple[str, ...] = (
+            "measure", "force_closure", "inscribed_ball", "fatal_face",
+            *(f"fatal_{a}" for a in ax), *(f"fatal_f{a}" for a in ax),
+            "helping_total", "rho_min",
+            *(f"c{i}_{a}" for i in range(1, len(scenario.contacts) + 1) for a in ax),
+            "measure_ms", "time_ms",
+        )
+        ball_unit = "N" if scenario.measure.torque_scale is not None else "N | N m"
+        self.units: dict[str, str] = {
+            "measure": "N", "force_closure": "", "inscribed_ball": ball_unit, "fatal_face": "",
+            "helping_total": "N", "rho_min": "N", "measure_ms": "ms", "time_ms": "ms",
+            **{f"fatal_{a}": "m" for a in ax}, **{f"fatal_f{a}": "N" for a in ax},
+            **{c: "m" for c in self.columns if c.startswith("c") and c[1:2].isdigit()},
+        }
+
+    @property
+    def _src(self) -> str:
+        return str(self.scenario.source or self.scenario.name)
+
+    def contacts(self, params: Mapping[str, float]) -> list:
+        """The Contact objects at parameter values ``params``, snapped onto the surface."""
+        from graspsim import Contact
+
+        out = []
+        tol = self.scenario.measure.snap_tolerance
+        for spec in self.scenario.contacts:
+            p = np.asarray(spec.point_at(params), dtype=float)
+            _, foot, normal, dist = self.ows.closest(p)
+            project = spec.path is not None and spec.path.project
+            if dist > tol and not project:
+                where = ", ".join(f"{k} = {v:.6g}" for k, v in params.items()) or "no parameters"
+                raise ScenarioError(
+                    f"{self._src}: {spec.name} at {np.round(p, 9).tolist()} ({where}) is {dist:.3g} m off "
+                    f"the object's surface; accepted: within [measure] snap_tolerance = {tol:g} m, "
+                    "or set project = true on its path"
+                )
+            n = normal if spec.normal is None else np.asarray(spec.normal, dtype=float)
+            out.append(Contact(foot, n, spec.friction, spec.max_force))
+        return out
+
+    def __call__(self, params: Mapping[str, float]) -> dict[str, Value]:
+        from graspsim import grasp_quality, inscribed_ball
+
+        t0 = time.perf_counter()
+        m = self.scenario.measure
+        contacts = self.contacts(params)
+        q = grasp_quality(self.ows, contacts, edges=m.edges, negative=m.negative, surface_tol=float("inf"))
+        ball = inscribed_ball(self.ows, contacts, edges=m.edges, torque_scale=m.torque_scale)
+        row: dict[str, Value] = {
+            "measure": float(q.value),
+            "force_closure": bool(q.force_closure),
+            "inscribed_ball": float(ball),
+            "helping_total": float(q.helping_total),
+            "rho_min": float(q.rho_min),
+            "measure_ms": 1e3 * float(q.time_s),
+        }
+        ax = AXES[: self.scenario.dim]
+        if q.fatal is not None:
+            row["fatal_face"] = int(q.fatal.face)
+            row.update({f"fatal_{a}": float(v) for a, v in zip(ax, q.fatal.point)})
+            row.update({f"fatal_f{a}": float(v) for a, v in zip(ax, q.fatal.force)})
+        for i, c in enumerate(contacts, start=1):
+            row.update({f"c{i}_{a}": float(v) for a, v in zip(ax, c.point)})
+        row["time_ms"] = 1e3 * (time.perf_counter() - t0)
+        return row
+
+
+def measure_step_factory(scenario: Scenario) -> MeasureStep | None:
+    """The measure step for scenarios with direct contacts and no robot; None otherwise."""
+    if scenario.robot is not None or scenario.grasp is not None or not scenario.contacts:
+        return None
+    return MeasureStep(scenario)

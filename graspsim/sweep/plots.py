@@ -1,0 +1,107 @@
+"""PNG plots of sweeps (matplotlib, Agg canvas, no pyplot state): titled, units on the axes.
+
+:func:`plot_sweep` draws a scenario's ``[plot]`` (one panel per ``y``
+column against ``x``) from its results.csv. :func:`curves_figure` is the
+general multi-panel, multi-curve figure the paper replay combines runs with.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from graspsim.scenario.loader import LENGTH_UNITS
+from graspsim.scenario.schema import PlotSpec, Scenario
+
+LABELS = {
+    "measure": "measure M",
+    "inscribed_ball": "inscribed-ball radius",
+    "helping_total": "least helping force",
+    "rho_min": "rho_min",
+    "time_ms": "step time",
+    "measure_ms": "measure time",
+    "offset": "offset",
+}
+
+
+def read_csv(path: str | Path) -> dict[str, np.ndarray]:
+    """Columns of a results.csv as float arrays (empty cells are NaN)."""
+    with Path(path).open(newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    header, body = rows[0], rows[1:]
+    cols: dict[str, np.ndarray] = {}
+    for j, name in enumerate(header):
+        cols[name] = np.array([float(r[j]) if r[j] != "" else np.nan for r in body], dtype=float)
+    return cols
+
+
+def axis_label(column: str, unit: str | None, display_unit: str | None = None) -> str:
+    """``"offset [mm]"``-style label for a column with its unit."""
+    unit = display_unit or unit
+    name = LABELS.get(column, column.replace("_", " "))
+    return f"{name} [{unit}]" if unit else name
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One line: x and y (n,) float arrays already in display units, and its legend label."""
+
+    x: np.ndarray
+    y: np.ndarray
+    label: str | None = None
+    style: str = "-"
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One axes: its curves, axis labels and title."""
+
+    curves: Sequence[Curve]
+    xlabel: str
+    ylabel: str
+    title: str = ""
+
+
+def curves_figure(panels: Sequence[Panel], path: str | Path, title: str, *, width: float = 5.0) -> Path:
+    """Save panels side by side as a PNG at ``path``, with a zero line on each; returns the path."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width * len(panels), 4.0), dpi=110, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, len(panels), squeeze=False)[0]
+    for ax, panel in zip(axes, panels):
+        for c in panel.curves:
+            ax.plot(c.x, c.y, c.style, label=c.label, lw=1.6, ms=3)
+        ax.axhline(0.0, color="0.6", lw=0.8, zorder=0)
+        ax.set_xlabel(panel.xlabel)
+        ax.set_ylabel(panel.ylabel)
+        ax.set_title(panel.title, fontsize=10)
+        ax.grid(True, alpha=0.3)
+        if any(c.label for c in panel.curves):
+            ax.legend(fontsize=8)
+    fig.suptitle(title, fontsize=11)
+    path = Path(path)
+    fig.savefig(path)
+    return path
+
+
+def plot_sweep(csv_path: str | Path, scenario: Scenario, plot: PlotSpec, units: Mapping[str, str],
+               out: str | Path) -> Path:
+    """Draw ``plot`` (the scenario's, defaults filled in) from ``csv_path`` into ``out/<plot.file>``; returns the PNG path."""
+    cols = read_csv(csv_path)
+    x_unit = scenario.sweep.unit(plot.x) or units.get(plot.x, "")
+    factor = 1.0 / LENGTH_UNITS[plot.x_unit] if plot.x_unit else 1.0
+    x = cols[plot.x] * factor
+    panels = [
+        Panel(curves=[Curve(x, cols[y], style="o-")],
+              xlabel=axis_label(plot.x, x_unit, plot.x_unit),
+              ylabel=axis_label(y, units.get(y, scenario.sweep.unit(y))),
+              title=f"{LABELS.get(y, y)} against {LABELS.get(plot.x, plot.x)}")
+        for y in plot.y
+    ]
+    return curves_figure(panels, Path(out) / plot.file, plot.title or scenario.title)

@@ -1,0 +1,149 @@
+"""Run one scenario's sweep into a folder: results.csv row by row, meta.json, PNG plots.
+
+``DIR/results.csv`` has one row per step: ``step``, each sweep parameter
+under its own name, then the step's columns (for the measure step:
+``measure`` [N], ``force_closure`` (1/0), ``inscribed_ball``, the fatal spot,
+``time_ms`` ...). Each row is flushed as soon as its step finishes, so an
+interrupted run keeps what it finished; meta.json then says
+``"status": "interrupted"``.
+"""
+
+from __future__ import annotations
+
+import csv
+import shutil
+import sys
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from datetime import datetime, timezone
+from pathlib import Path
+
+from graspsim.errors import ScenarioError
+from graspsim.scenario.schema import PlotSpec, Scenario
+from graspsim.sweep.output import package_versions, prepare_out_dir, write_json
+from graspsim.sweep.step import Step, Value, make_step
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Where a finished run put its files, and how long it took [s]."""
+
+    out: Path
+    csv: Path
+    meta: Path
+    plots: tuple[Path, ...]
+    steps: int
+    wall_time_s: float
+    columns: tuple[str, ...] = field(default=())
+
+
+def format_value(value: Value) -> str:
+    """CSV text of one value: floats at full precision, booleans 1/0, None empty."""
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "1" if value else "0"
+    if isinstance(value, float):
+        return repr(value + 0.0)  # + 0.0 turns -0.0 into 0.0
+    return str(value)
+
+
+def run_sweep(scenario: Scenario, out: str | Path, *, force: bool = False, progress: bool = True,
+              plots: bool = True, step: Step | None = None) -> SweepResult:
+    """Run every step of ``scenario`` into folder ``out`` (see module docstring); returns a SweepResult.
+
+    force : clear ``out`` if it holds an earlier run (otherwise a non-empty ``out`` is refused).
+    progress : tqdm bar on stderr.  plots : write the [plot] PNGs.  step : override the step
+    chosen by the registry (graspsim.sweep.step.make_step).
+    """
+    kind = "custom"
+    if step is None:
+        kind, step = make_step(scenario)
+    names = scenario.sweep.names
+    header = ("step", *names, *step.columns)
+    plot = _resolve_plot(scenario, step, header)
+    out = prepare_out_dir(out, force)
+    csv_path, meta_path = out / "results.csv", out / "meta.json"
+    if scenario.source is not None:
+        shutil.copyfile(scenario.source, out / "scenario.toml")
+    meta = {
+        "scenario": {"name": scenario.name, "title": scenario.title,
+                     "file": str(scenario.source) if scenario.source else None, "sha256": scenario.sha256},
+        "step_kind": kind,
+        "steps_total": len(scenario.sweep),
+        "steps_done": 0,
+        "status": "running",
+        "started": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "versions": package_versions(),
+        "command": sys.argv,
+    }
+    write_json(meta_path, meta)
+
+    from tqdm import tqdm
+
+    t0 = time.perf_counter()
+    done = 0
+    status = "interrupted"  # what meta.json says unless the loop finishes or fails
+    try:
+        with csv_path.open("w", newline="", encoding="utf-8") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(header)
+            fh.flush()
+            bar = tqdm(total=len(scenario.sweep), desc=scenario.name, unit="step", file=sys.stderr,
+                       disable=not progress, leave=False)
+            with bar:
+                for i, params in enumerate(scenario.sweep.points()):
+                    row = _row(step, params)
+                    writer.writerow([format_value(v) for v in (i, *(params[n] for n in names),
+                                                               *(row.get(c) for c in step.columns))])
+                    fh.flush()
+                    done += 1
+                    bar.update(1)
+        status = "complete"
+    except Exception as exc:
+        status = f"failed: {exc}"
+        raise
+    finally:
+        meta.update(steps_done=done, status=status, wall_time_s=time.perf_counter() - t0)
+        write_json(meta_path, meta)
+
+    written: list[Path] = []
+    if plots and plot is not None:
+        from graspsim.sweep.plots import plot_sweep
+
+        written.append(plot_sweep(csv_path, scenario, plot, step.units, out))
+    meta.update(wall_time_s=time.perf_counter() - t0, files=["results.csv", *(p.name for p in written)])
+    write_json(meta_path, meta)
+    return SweepResult(out=out, csv=csv_path, meta=meta_path, plots=tuple(written), steps=done,
+                       wall_time_s=meta["wall_time_s"], columns=header)
+
+
+def _row(step: Step, params: Mapping[str, float]) -> Mapping[str, Value]:
+    row = step(params)
+    extra = set(row) - set(step.columns)
+    if extra:
+        raise ScenarioError(f"step returned columns it did not declare: {sorted(extra)}")
+    return row
+
+
+DEFAULT_Y = ("measure", "inscribed_ball")
+
+
+def _resolve_plot(scenario: Scenario, step: Step, header: tuple[str, ...]) -> PlotSpec | None:
+    """The scenario's plot with its default ``y`` filled in, after checking its columns exist."""
+    plot = scenario.plot
+    if plot is None:
+        return None
+    if not plot.y:
+        y = tuple(c for c in DEFAULT_Y if c in step.columns) or step.columns[:1]
+        plot = replace(plot, y=y)
+    src = scenario.source or scenario.name
+    for key, cols in (("x", (plot.x,)), ("y", plot.y)):
+        bad = [c for c in cols if c not in header]
+        if bad:
+            raise ScenarioError(
+                f"{src}: [plot] {key}: unknown column {', '.join(map(repr, bad))}; "
+                f"columns of this sweep: {', '.join(header)}"
+            )
+    return plot
