@@ -295,3 +295,25 @@ def test_frictionless_contacts():
     ref = g.reference_quality(ows, cs)
     assert q.force_closure == ref.force_closure == g.is_force_closure(cs, ows.origin)
     assert close(q.value, ref.value)
+
+
+def test_large_meshes_take_the_tree_path_and_stay_exact():
+    from graspsim.measure.quality import wrench_tree
+
+    rng = np.random.default_rng(12)
+    mesh = trimesh.creation.torus(0.06, 0.025, major_sections=40, minor_sections=24)
+    ows = g.ObjectWrenchSpace.from_mesh(mesh)
+    assert wrench_tree(ows) is not None  # big enough for the box hierarchy
+    checked = 0
+    while checked < 6:
+        cs = random_contacts(mesh, rng, int(rng.integers(3, 6)), mu=(0.4, 0.9))
+        s = int(rng.integers(4, 17))
+        q = g.grasp_quality(ows, cs, s)
+        if not q.force_closure:
+            continue
+        ref = g.reference_quality(ows, cs, s) if checked < 2 else None
+        r = g.resistibility(ows, cs, s)
+        assert close(q.value, r.minimum)
+        if ref is not None:
+            assert close(q.value, ref.value)
+        checked += 1

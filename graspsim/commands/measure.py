@@ -15,6 +15,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("grasp", help="grasp file (TOML, the scenario format of docs/scenarios.md)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
     parser.add_argument("--map", action="store_true", help="also compute the resistibility map (min, max)")
+    parser.add_argument("--rrd", metavar="FILE", help="record the grasp and its map into FILE (.rrd, for "
+                        "`graspsim view`) and a PNG next to it")
 
 
 def run(args) -> int:
@@ -35,9 +37,16 @@ def run(args) -> int:
         {"point": c.point.tolist(), "normal": c.normal.tolist(), "friction": c.friction, "max_force": c.max_force}
         for c in contacts
     ]
-    if args.map:
+    r = None
+    if args.map or args.rrd:
         r = resistibility(step.ows, contacts, edges=m.edges, surface_tol=float("inf"))
+    if args.map:
         out["map"] = {"min": r.minimum, "max": float(np.nanmax(r.corner)), "time_ms": 1e3 * r.time_s}
+    if args.rrd:
+        from graspsim.record import record_grasp
+
+        out["recording"] = [str(p) for p in record_grasp(args.rrd, step.ows, contacts, q, scenario=scenario,
+                                                         resistibility=r, edges=m.edges)]
     if args.json:
         json.dump(out, sys.stdout, indent=2)
         print()
@@ -54,6 +63,8 @@ def run(args) -> int:
     if args.map:
         print(f"resistibility map: {out['map']['min']:.6g} N (weakest) .. {out['map']['max']:.6g} N (strongest)")
     print(f"time: {1e3 * q.time_s:.2f} ms ({q.n_lps} LPs)")
+    if args.rrd:
+        print(f"recording: {', '.join(out['recording'])} (open it with `graspsim view {args.rrd}`)")
     return 0
 
 

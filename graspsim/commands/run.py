@@ -15,6 +15,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="replace an earlier graspsim run in --out (the folder is cleared first)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     parser.add_argument("--no-plots", action="store_true", help="write results.csv and meta.json only")
+    parser.add_argument("--rrd", action=argparse.BooleanOptionalAction, default=True,
+                        help="also record DIR/run.rrd for the rerun viewer and DIR/map.png (default: on; "
+                             "see docs/recording.md)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -22,9 +25,18 @@ def run(args: argparse.Namespace) -> int:
     from graspsim.sweep import run_sweep
 
     scenario = load_scenario(args.scenario)
+    recorder = None
+    if args.rrd:
+        from pathlib import Path
+
+        from graspsim.record import Recorder
+
+        recorder = Recorder(Path(args.out) / "run.rrd", png=False if args.no_plots else Path(args.out) / "map.png")
     result = run_sweep(scenario, args.out, force=args.force, progress=not args.no_progress,
-                       plots=not args.no_plots)
+                       plots=not args.no_plots, recorder=recorder)
     print(f"{result.steps} step(s) in {result.wall_time_s:.2f} s -> {result.csv}")
     for p in result.plots:
         print(f"plot: {p}")
+    if recorder is not None:
+        print(f"recording: {recorder.path} (open it with `graspsim view {args.out}`)")
     return 0

@@ -22,8 +22,8 @@ from graspsim.measure.gauge import GaugeSolver
 from graspsim.measure.tolerances import tol
 from graspsim.measure.tree import WrenchTree
 
-_LEAF_ROUNDS = 12  # most exact LPs spent at the leaf level
-_POINT_PHASE = 3000  # go to per-point bounds once this few points are undecided
+_LEAF_ROUNDS = 60  # most exact LPs spent at the leaf level
+_POINT_PHASE = 400  # go to per-point bounds once this few points are undecided
 
 
 class _Policy:

@@ -71,12 +71,19 @@ def rho_lps(model: ForceModel, D: np.ndarray, generators: str = "primitive") -> 
     c[N] = 1.0
     lp = LinearProgram(c, A, rlo, rhi, np.zeros(N + 1), np.full(N + 1, INF), maximize=True)
     out = np.empty(len(D))
-    for k, d in enumerate(D):
-        if k:
-            for r in range(dw):
-                lp.set_coeff(r, N, -d[r])
+
+    def solve(d):
+        for r in range(dw):
+            lp.set_coeff(r, N, -d[r])
         status, z, obj, *_ = lp.solve()
-        out[k] = obj if status == "optimal" else np.inf
+        return obj if status == "optimal" else np.inf
+
+    for k, d in enumerate(D):
+        rho = solve(d)
+        if 0 < rho < 0.1 or 10 < rho < np.inf:
+            # HiGHS's tolerances are absolute: re-solve with d scaled so that rho is about 1
+            rho = solve(rho * d) * rho
+        out[k] = rho
     return out
 
 

@@ -60,27 +60,24 @@ def corner_gauges(solver: GaugeSolver, D: np.ndarray) -> np.ndarray:
     """Exact ``gamma`` for every row of ``D`` (force-closure grasp)."""
     K = len(D)
     gamma = np.full(K, np.nan)
-    todo = np.arange(K)
     m = solver.m
     slack = tol.certify * max(1.0, solver.model.scale)
     # visit points in a fixed pseudo-random order: a large cone of directions sharing
     # one basis is then likely to be met early, and certifies many points at once
-    rng = np.random.default_rng(0)
-    todo = rng.permutation(K)
+    todo = np.random.default_rng(0).permutation(K)
     while todo.size:
         k = int(todo[0])
         sol = solver.solve(D[k])
         gamma[k] = sol.gamma
+        todo = todo[1:]
         cert = solver.certifier(sol)
-        if cert is not None:
-            H, T = cert
-            Dt = D[todo]
-            ok = (Dt @ H.T).max(axis=1) <= slack
-            ok[0] = False
-            gamma[todo[ok]] = Dt[ok] @ T[m]
-            todo = todo[1:][~ok[1:]]
-        else:
-            todo = todo[1:]
+        if cert is None or todo.size == 0:
+            continue
+        H, T = cert
+        Dt = D[todo]
+        ok = (Dt @ H.T).max(axis=1) <= slack
+        gamma[todo[ok]] = Dt[ok] @ T[m]
+        todo = todo[~ok]
     return gamma
 
 

@@ -32,3 +32,6 @@ __all__ = [
     "parse_scenario",
     "register_section",
 ]
+
+# Readers of the [robot], [palm] and [grasp] sections register themselves on import.
+from graspsim.scenario import robot_sections as _robot_sections  # noqa: E402,F401

@@ -10,6 +10,7 @@ from graspsim.sweep.output import prepare_out_dir
 from graspsim.sweep.plots import plot_sweep, read_csv
 from graspsim.sweep.runner import SweepResult, run_sweep
 from graspsim.sweep.step import Step, make_step, register_step, registered_steps
+from graspsim.sweep import robot_step as _robot_step  # noqa: F401  registers the "robot" step kind
 
 __all__ = [
     "Step",

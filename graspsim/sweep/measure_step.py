@@ -33,7 +33,11 @@ def build_ows(scenario: Scenario):
 
             mesh = as_trimesh(obj.mesh).copy()
             mesh.apply_scale(obj.scale)
-        return ObjectWrenchSpace.from_mesh(mesh, origin=m.origin, points=m.points)
+        from graspsim.cache import active_cache  # on in `graspsim sweep` (graspsim/cache.py)
+
+        cache = active_cache()
+        build = cache.from_mesh if cache is not None else ObjectWrenchSpace.from_mesh
+        return build(mesh, origin=m.origin, points=m.points)
     return ObjectWrenchSpace.from_polygon(np.asarray(obj.polygon, dtype=float), origin=m.origin, points=m.points)
 
 
@@ -66,6 +70,11 @@ class MeasureStep:
             **{f"fatal_{a}": "m" for a in ax}, **{f"fatal_f{a}": "N" for a in ax},
             **{c: "m" for c in self.columns if c.startswith("c") and c[1:2].isdigit()},
         }
+        self._last: dict | None = None
+
+    def last_state(self) -> dict | None:
+        """What the last call computed, for recordings (graspsim.record.state): ows, contacts, quality."""
+        return self._last
 
     @property
     def _src(self) -> str:
@@ -100,6 +109,7 @@ class MeasureStep:
         contacts = self.contacts(params)
         q = grasp_quality(self.ows, contacts, edges=m.edges, negative=m.negative, surface_tol=float("inf"))
         ball = inscribed_ball(self.ows, contacts, edges=m.edges, torque_scale=m.torque_scale)
+        self._last = {"ows": self.ows, "contacts": tuple(contacts), "quality": q, "edges": m.edges}
         row: dict[str, Value] = {
             "measure": float(q.value),
             "force_closure": bool(q.force_closure),

@@ -29,14 +29,21 @@ LABELS = {
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:
-    """Columns of a results.csv as float arrays (empty cells are NaN)."""
+    """Columns of a results.csv as float arrays (empty cells, and text such as an ``error`` message, are NaN)."""
     with Path(path).open(newline="", encoding="utf-8") as fh:
         rows = list(csv.reader(fh))
     header, body = rows[0], rows[1:]
     cols: dict[str, np.ndarray] = {}
     for j, name in enumerate(header):
-        cols[name] = np.array([float(r[j]) if r[j] != "" else np.nan for r in body], dtype=float)
+        cols[name] = np.array([_number(r[j]) for r in body], dtype=float)
     return cols
+
+
+def _number(cell: str) -> float:
+    try:
+        return float(cell) if cell != "" else np.nan
+    except ValueError:  # a text column (error message, geom name)
+        return np.nan
 
 
 def axis_label(column: str, unit: str | None, display_unit: str | None = None) -> str:

@@ -50,12 +50,14 @@ def format_value(value: Value) -> str:
 
 
 def run_sweep(scenario: Scenario, out: str | Path, *, force: bool = False, progress: bool = True,
-              plots: bool = True, step: Step | None = None) -> SweepResult:
+              plots: bool = True, step: Step | None = None, recorder=None) -> SweepResult:
     """Run every step of ``scenario`` into folder ``out`` (see module docstring); returns a SweepResult.
 
     force : clear ``out`` if it holds an earlier run (otherwise a non-empty ``out`` is refused).
     progress : tqdm bar on stderr.  plots : write the [plot] PNGs.  step : override the step
-    chosen by the registry (graspsim.sweep.step.make_step).
+    chosen by the registry (graspsim.sweep.step.make_step).  recorder : optional object with
+    ``begin(scenario, step)``, ``log_step(index, params, row, extra)`` and ``end() -> files``
+    (e.g. ``graspsim.record.Recorder``); ``extra`` is the step's ``last_state()`` when it has one.
     """
     kind = "custom"
     if step is None:
@@ -85,7 +87,10 @@ def run_sweep(scenario: Scenario, out: str | Path, *, force: bool = False, progr
     t0 = time.perf_counter()
     done = 0
     status = "interrupted"  # what meta.json says unless the loop finishes or fails
+    recorded: list[Path] = []
     try:
+        if recorder is not None:
+            recorder.begin(scenario, step)
         with csv_path.open("w", newline="", encoding="utf-8") as fh:
             writer = csv.writer(fh)
             writer.writerow(header)
@@ -98,6 +103,8 @@ def run_sweep(scenario: Scenario, out: str | Path, *, force: bool = False, progr
                     writer.writerow([format_value(v) for v in (i, *(params[n] for n in names),
                                                                *(row.get(c) for c in step.columns))])
                     fh.flush()
+                    if recorder is not None:
+                        recorder.log_step(i, params, row, _last_state(step))
                     done += 1
                     bar.update(1)
         status = "complete"
@@ -105,6 +112,8 @@ def run_sweep(scenario: Scenario, out: str | Path, *, force: bool = False, progr
         status = f"failed: {exc}"
         raise
     finally:
+        if recorder is not None:
+            recorded = list(recorder.end() or ())
         meta.update(steps_done=done, status=status, wall_time_s=time.perf_counter() - t0)
         write_json(meta_path, meta)
 
@@ -113,7 +122,9 @@ def run_sweep(scenario: Scenario, out: str | Path, *, force: bool = False, progr
         from graspsim.sweep.plots import plot_sweep
 
         written.append(plot_sweep(csv_path, scenario, plot, step.units, out))
-    meta.update(wall_time_s=time.perf_counter() - t0, files=["results.csv", *(p.name for p in written)])
+    written += [p for p in recorded if p.suffix == ".png"]
+    meta.update(wall_time_s=time.perf_counter() - t0,
+                files=["results.csv", *(p.name for p in written), *(p.name for p in recorded if p.suffix != ".png")])
     write_json(meta_path, meta)
     return SweepResult(out=out, csv=csv_path, meta=meta_path, plots=tuple(written), steps=done,
                        wall_time_s=meta["wall_time_s"], columns=header)
@@ -125,6 +136,12 @@ def _row(step: Step, params: Mapping[str, float]) -> Mapping[str, Value]:
     if extra:
         raise ScenarioError(f"step returned columns it did not declare: {sorted(extra)}")
     return row
+
+
+def _last_state(step: Step):
+    """The step's ``last_state()`` (method or attribute) for a recorder, or None."""
+    state = getattr(step, "last_state", None)
+    return state() if callable(state) else state
 
 
 DEFAULT_Y = ("measure", "inscribed_ball")

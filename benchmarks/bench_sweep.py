@@ -1,0 +1,108 @@
+"""Sweep throughput with 1 and 2 workers, and the results store's cost per step.
+
+    python benchmarks/bench_sweep.py [--steps 1600] [--workers 1 2]
+
+Prints, for a CPU-bound planar sweep (a rectangle pinched by two sliding
+contacts, every step a full measure + inscribed ball), the wall time and
+steps/s of ``graspsim.parallel.run_sweeps`` with each worker count (wall time
+includes starting the worker processes), the speed-up over one worker, and
+the time the store takes to append one row (JSON encode + INSERT + commit).
+Issue 7 asks for 2 workers >= 1.8 x one worker on 2 cores and <= 1 ms per
+row in the store. Run it on an otherwise idle machine; it prints the load.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):  # one-worker run: same as the workers
+    os.environ[_v] = "1"
+
+import argparse  # noqa: E402
+import math  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+SCENARIO = """
+version = 1
+name = "bench_pinch"
+[object]
+shape = "regular_polygon"
+params = {{ sides = 24, radius = 0.05 }}
+[measure]
+friction = 0.3
+[[contacts]]
+point = [0.05, 0.0]
+path = {{ parameter = "s1", direction = [0, 1], project = true }}
+[[contacts]]
+point = [-0.05, 0.0]
+path = {{ parameter = "s2", direction = [0, 1], project = true }}
+[sweep]
+parameters = [{{ name = "s1", start = -0.01, stop = 0.01, steps = {n} }},
+              {{ name = "s2", start = -0.01, stop = 0.01, steps = {m} }}]
+"""
+
+
+def sweep_rate(folder: Path, scenario, workers: int) -> tuple[float, int, float, float]:
+    """(wall [s], steps, steady steps/s, seconds to the first row) of one sweep with ``workers`` workers.
+
+    The steady rate counts the rows finished after the first 10 % (worker start-up excluded).
+    """
+    import sqlite3
+
+    from graspsim.parallel import make_executor, run_sweeps
+    from graspsim.store import FILENAME
+
+    t0 = time.time()
+    s = run_sweeps([scenario], folder, executor=make_executor("local", workers), progress=False)
+    assert s.done == s.total and s.failed == 0, s.format()
+    with sqlite3.connect(folder / FILENAME) as conn:
+        t = [r[0] for r in conn.execute("SELECT finished FROM rows ORDER BY finished")]
+    k = len(t) // 10
+    return s.wall_s, s.done, (len(t) - 1 - k) / (t[-1] - t[k]), t[0] - t0
+
+
+def store_cost(folder: Path, n: int = 3000) -> float:
+    """Mean time [ms] of ResultStore.add for a row like the measure step's (22 columns)."""
+    from graspsim.store import ResultStore, ScenarioInfo, StepOutcome
+
+    cols = [f"c{i}" for i in range(20)]
+    with ResultStore.open(folder) as st:
+        st.add_scenario(ScenarioInfo("f" * 64, "bench", None, "measure", n, ("s1", "s2"), tuple(cols)))
+        rows = [StepOutcome("f" * 64, i, {"s1": 0.001 * i, "s2": -0.001 * i},
+                            {c: math.sin(i + k) for k, c in enumerate(cols)}, None, 5.0, "host:1") for i in range(n)]
+        t0 = time.perf_counter()
+        for r in rows:
+            st.add(r)
+        return 1e3 * (time.perf_counter() - t0) / n
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=3600, help="steps of the sweep (a square grid)")
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    args = ap.parse_args()
+    from graspsim.scenario import parse_scenario
+
+    side = max(2, round(math.sqrt(args.steps)))
+    sc = parse_scenario(__import__("tomllib").loads(SCENARIO.format(n=side, m=side)))
+    print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}  (cpus: {os.cpu_count()})")
+    with tempfile.TemporaryDirectory() as tmp:
+        rates = {}
+        for w in args.workers:
+            wall, n, steady, first = sweep_rate(Path(tmp) / f"w{w}", sc, w)
+            rates[w] = (n / wall, steady)
+            print(f"workers={w}: {n} steps in {wall:.2f} s = {n / wall:.1f} steps/s end to end; "
+                  f"steady {steady:.1f} steps/s; first row after {first:.2f} s")
+        if 1 in rates:
+            for w, (r, st) in rates.items():
+                if w != 1:
+                    print(f"speed-up {w} workers / 1 worker: {r / rates[1][0]:.2f}x end to end, "
+                          f"{st / rates[1][1]:.2f}x steady")
+        print(f"store: {store_cost(Path(tmp) / 'store'):.3f} ms per row (append + commit)")
+    print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,26 @@
+"""``graspsim view DIR|FILE.rrd``: open the rerun viewer on a recording."""
+
+from __future__ import annotations
+
+import argparse
+
+NAME = "view"
+HELP = "Open the rerun viewer on a recording: a run folder (its run.rrd), a replay folder or a .rrd file."
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("target", help="a .rrd file, a `graspsim run` folder (opens DIR/run.rrd), or a folder of "
+                                       "recordings (opens every .rrd below it)")
+    parser.add_argument("--print", dest="print_only", action="store_true",
+                        help="print the recordings that would be opened, do not start the viewer")
+
+
+def run(args: argparse.Namespace) -> int:
+    from graspsim.record import viewer
+
+    files = viewer.resolve_recordings(args.target)
+    for f in files:
+        print(f"recording: {f}")
+    if not args.print_only:
+        viewer.spawn_viewer(files)
+    return 0

@@ -1,0 +1,81 @@
+"""Executors on this machine: in-process (one worker) and a process pool (several).
+
+An executor's ``run(jobs, tasks)`` yields a StepOutcome per task as steps
+finish, in any order. The pool uses the ``spawn`` start method (no state
+inherited from the parent, the same on every OS) with BLAS / OpenMP thread
+pools capped at 1 in each worker, so N workers on N cores scale. It keeps at
+most ``2 * workers`` chunks in flight, so memory stays flat on huge sweeps and
+a kill loses at most those chunks' work (their steps rerun on resume).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+
+from graspsim.errors import GraspsimError
+from graspsim.parallel import worker
+from graspsim.parallel.work import Job, Task, chunked
+from graspsim.store.records import StepOutcome
+
+
+class SerialExecutor:
+    """Runs every step in this process, one after another (``--workers 1``)."""
+
+    name = "local"
+    workers = 1
+
+    def __init__(self, cache_dir: str | None = None) -> None:
+        self.cache_dir = cache_dir
+
+    def run(self, jobs: list[Job], tasks: Iterable[Task], chunk: int = 1) -> Iterator[StepOutcome]:
+        worker.init_worker(jobs, self.cache_dir)
+        for t in tasks:
+            yield worker.run_task(t)
+
+
+class LocalExecutor:
+    """A pool of ``workers`` processes on this machine."""
+
+    name = "local"
+
+    def __init__(self, workers: int, cache_dir: str | None = None) -> None:
+        if workers < 1:
+            raise GraspsimError(f"--workers must be at least 1, got {workers}")
+        self.workers = workers
+        self.cache_dir = cache_dir
+
+    def run(self, jobs: list[Job], tasks: Iterable[Task], chunk: int = 1) -> Iterator[StepOutcome]:
+        saved = {k: os.environ.get(k) for k in worker.THREAD_VARS}
+        os.environ.update(worker.single_thread_env())  # inherited by the spawned workers before numpy loads
+        pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=worker.init_worker, initargs=(jobs, self.cache_dir))
+        try:
+            batches = chunked(tasks, chunk)
+            running = set()
+            for batch in batches:
+                running.add(pool.submit(worker.run_chunk, batch))
+                if len(running) >= 2 * self.workers:
+                    break
+            while running:
+                finished, running = wait(running, return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    yield from fut.result()
+                    nxt = next(batches, None)
+                    if nxt is not None:
+                        running.add(pool.submit(worker.run_chunk, nxt))
+        except BrokenProcessPool as exc:
+            raise GraspsimError(
+                f"a worker process died ({exc}); the rows finished so far are stored: rerun the same "
+                "command to resume"
+            ) from exc
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v

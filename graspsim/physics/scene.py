@@ -1,0 +1,286 @@
+"""Build the simulation model of a grasp with ``mujoco.MjSpec``.
+
+Two kinds of scene, one :class:`SimScene` type:
+
+* :func:`hand_scene`: the project's arm + hand (``graspsim.robot``) at an IK pose.
+  The arm is held still by folding each arm joint's angle into its body's
+  orientation and deleting the joint (the hand's base is then welded to the world
+  where IK put it); each finger joint's motor becomes a position servo with the
+  same force range (the joint's torque limit), so the finger presses with anything
+  from 0 up to what its torques allow.
+* :func:`point_finger_scene`: spherical fingertips on slide joints along the
+  contact normals, each a position servo with force range ``[-F_i, F_i]`` [N]:
+  exactly the bounded a-GWS's finger (normal force 0..F_i, friction cone), the
+  hand-checkable reference.
+
+In both the object is a free body (mass and inertia from the mesh with
+``SimSettings.density``), frames: the object's body frame is the mesh frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from graspsim.errors import InvalidInputError, RobotError
+from graspsim.physics.settings import SimSettings
+
+OBJECT = "object"
+#: collision bits: finger/palm geoms have contype 2, arm geoms 4 (see models/arm_hand.xml)
+OBJECT_CONAFFINITY = 6
+
+
+@dataclass
+class SimScene:
+    """A compiled grasp simulation.
+
+    model, data : MuJoCo. object_body : body id of the free object. palm_site : site id
+    of the reference frame for displacements (world when -1). ctrl : (nu,) float, the
+    servo set points after the squeeze offset. finger_geoms : geom id -> finger number
+    (0 for palm/arm). tip_geoms : ids of the fingertip spheres. object_geoms : ids.
+    mesh : the object's trimesh (object frame, metres). collision : "hull" or "patches".
+    """
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    object_body: int
+    palm_site: int
+    ctrl: np.ndarray
+    finger_geoms: dict[int, int]
+    tip_geoms: tuple[int, ...]
+    object_geoms: tuple[int, ...]
+    mesh: object
+    collision: str
+    info: dict = field(default_factory=dict)
+
+    def reset(self) -> None:
+        """Back to the initial state (``info["qpos0"]``, at rest), set points applied."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = self.info["qpos0"]
+        self.data.ctrl[:] = self.ctrl
+        mujoco.mj_forward(self.model, self.data)
+
+
+def _options(spec: mujoco.MjSpec, s: SimSettings) -> None:
+    spec.option.timestep = s.timestep
+    spec.option.gravity = [0.0, 0.0, -9.81] if s.gravity else [0.0, 0.0, 0.0]
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = s.impratio
+    spec.option.noslip_iterations = s.noslip_iterations
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+
+
+def _contact_params(geom, friction: float, s: SimSettings) -> None:
+    geom.friction = [friction, 0.0, 0.0]
+    geom.condim = 3
+    geom.solref = list(s.solref)
+    geom.solimp = list(s.solimp)
+    geom.margin = 0.0
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    res = np.zeros(4)
+    mujoco.mju_mulQuat(res, np.asarray(a, float), np.asarray(b, float))
+    return res
+
+
+def _axis_quat(axis, angle: float) -> np.ndarray:
+    res = np.zeros(4)
+    mujoco.mju_axisAngle2Quat(res, np.asarray(axis, float), float(angle))
+    return res
+
+
+def add_free_object(spec: mujoco.MjSpec, mesh, pose, friction: float, s: SimSettings, contacts=None) -> str:
+    """Add the object as a free body to ``spec``; returns the collision mode used.
+
+    mesh : trimesh.Trimesh, metres (object frame). pose : (R (3, 3), t (3,)) object ->
+    world. contacts : (n, 3) contact points, object frame (needed for "patches").
+    """
+    from graspsim.physics.patches import surface_patches
+
+    R, t = pose
+    mode = s.collision
+    if mode == "auto":
+        mode = "hull" if mesh.is_convex else "patches"
+    if mode == "patches" and contacts is None:
+        raise InvalidInputError("collision='patches' needs the contact points")
+    body = spec.worldbody.add_body()
+    body.name = OBJECT
+    body.pos = np.asarray(t, float)
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.asarray(R, float).ravel())
+    body.quat = quat
+    body.add_freejoint().name = OBJECT
+    if not mesh.is_volume:
+        raise InvalidInputError("the object mesh must be a closed volume to get its mass and inertia")
+    mp = mesh.copy()
+    mp.density = s.density
+    inertia = np.asarray(mp.moment_inertia, float)
+    body.explicitinertial = True
+    body.mass = float(mp.mass)
+    body.ipos = np.asarray(mp.center_mass, float)
+    body.fullinertia = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
+    pieces = [np.asarray(mesh.vertices, float)] if mode == "hull" else surface_patches(mesh, contacts, s.patch_radius)
+    for k, verts in enumerate(pieces):
+        m = spec.add_mesh()
+        m.name = f"{OBJECT}_{k}"
+        m.uservert = verts.ravel().tolist()
+        m.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL
+        g = body.add_geom()
+        g.name = f"{OBJECT}_{k}"
+        g.type = mujoco.mjtGeom.mjGEOM_MESH
+        g.meshname = m.name
+        g.contype = 0
+        g.conaffinity = OBJECT_CONAFFINITY
+        g.mass = 0.0
+        g.density = 0.0
+        g.rgba = [0.3, 0.55, 0.9, 0.6]
+        _contact_params(g, friction, s)
+    return mode
+
+
+def hand_scene(robot, q: np.ndarray, finger_forces, contacts, friction: float,
+               settings: SimSettings | None = None) -> SimScene:
+    """The arm + hand at joint angles ``q`` holding ``robot``'s object.
+
+    robot : graspsim.robot.Robot with an object (``robot.mesh``, ``robot.object_pose``).
+    q : (nq,) float [rad] from IK. finger_forces : the step's per-finger
+    ``FingerForce`` (torques at F_i set the squeeze). contacts : (3, 3) contact points,
+    object frame [m]. friction : mu.
+    """
+    from graspsim.robot.model import ARM_JOINTS, FINGER_JOINTS, FINGERS, load_spec
+
+    s = settings or SimSettings()
+    if robot.mesh is None:
+        raise RobotError("hand_scene needs a robot with an object (robot.with_object)")
+    q = np.asarray(q, float)
+    spec = load_spec(robot.path)
+    _options(spec, s)
+    for key in list(spec.keys):
+        spec.delete(key)
+    qadr = {robot.model.joint(j).name: int(robot.model.jnt_qposadr[j]) for j in range(robot.model.njnt)}
+    # hold the arm still: fold each arm angle into its body and drop the joint and its motor
+    for act in list(spec.actuators):
+        if act.target in ARM_JOINTS:
+            spec.delete(act)
+    for body in spec.bodies:
+        for j in list(body.joints):
+            if j.name in ARM_JOINTS:
+                if np.linalg.norm(np.asarray(j.pos)) > 1e-12:
+                    raise RobotError(f"arm joint {j.name} is not at its body's origin; cannot fold it")
+                body.quat = _quat_mul(np.asarray(body.quat), _axis_quat(j.axis, q[qadr[j.name]]))
+                spec.delete(j)
+    targets: dict[str, float] = {}
+    for i, ff in zip(FINGERS, finger_forces):
+        for k, jn in enumerate(FINGER_JOINTS):
+            name = f"f{i}_{jn}"
+            targets[name] = q[qadr[name]] + s.squeeze * float(ff.torques[k]) / s.kp
+    for act in spec.actuators:
+        if act.target in targets:
+            act.set_to_position(kp=s.kp, kv=s.kv)
+            act.ctrllimited = False
+    for g in spec.geoms:
+        if g.contype != 0:
+            _contact_params(g, friction, s)
+    mode = add_free_object(spec, robot.mesh, robot.object_pose, friction, s, contacts)
+    finger_q = {name: q[qadr[name]] for name in targets}
+    return _finish(spec, finger_q, targets, mode, robot.mesh, s, palm="palm")
+
+
+def point_finger_scene(mesh, contacts, settings: SimSettings | None = None, tip_radius: float = 0.005,
+                       pose=None, stroke: float = 0.02) -> SimScene:
+    """Spherical fingertips on slide joints along each contact's normal.
+
+    mesh : trimesh.Trimesh [m]. contacts : sequence of graspsim.Contact (object frame):
+    point, outward normal, friction, max_force F_i. Finger i is a position servo with
+    force range [-F_i, F_i] along -n_i whose set point lies ``squeeze x F_i / kp``
+    inside the surface (here kp [N/m]). pose : object -> world, default identity;
+    the reference frame for displacements is the world (the fingers' base).
+    """
+    s = settings or SimSettings()
+    R, t = (np.eye(3), np.zeros(3)) if pose is None else pose
+    spec = mujoco.MjSpec()
+    _options(spec, s)
+    targets: dict[str, float] = {}
+    frictions = {float(c.friction) for c in contacts}
+    if len(frictions) != 1:
+        raise InvalidInputError(f"all contacts must share one friction coefficient here, got {sorted(frictions)}")
+    mu = frictions.pop()
+    for i, c in enumerate(contacts, start=1):
+        n = R @ np.asarray(c.normal, float)
+        p = R @ np.asarray(c.point, float) + t
+        base = spec.worldbody.add_body()
+        base.name = f"finger{i}"
+        base.pos = p + (tip_radius + stroke) * n
+        zq = np.zeros(4)
+        mujoco.mju_quatZ2Vec(zq, -n)  # body z along the push -n
+        base.quat = zq
+        base.explicitinertial = True
+        base.mass = 0.02
+        base.inertia = [1e-6, 1e-6, 1e-6]
+        j = base.add_joint()
+        j.name = f"f{i}"
+        j.type = mujoco.mjtJoint.mjJNT_SLIDE
+        j.axis = [0.0, 0.0, 1.0]
+        j.damping = [0.5, 0.0, 0.0]
+        j.armature = 0.01
+        g = base.add_geom()
+        g.name = f"tip{i}_geom"
+        g.type = mujoco.mjtGeom.mjGEOM_SPHERE
+        g.size = [tip_radius, 0, 0]
+        g.contype = 2
+        g.conaffinity = 0
+        _contact_params(g, mu, s)
+        a = spec.add_actuator()
+        a.name = f"f{i}"
+        a.target = j.name
+        a.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        a.set_to_position(kp=s.kp, kv=s.kv)
+        a.forcelimited = True
+        a.forcerange = [-float(c.max_force), float(c.max_force)]
+        targets[j.name] = stroke + s.squeeze * float(c.max_force) / s.kp
+    mode = add_free_object(spec, mesh, (R, t), mu, s, np.array([c.point for c in contacts]))
+    return _finish(spec, {f"f{i}": stroke for i in range(1, len(contacts) + 1)}, targets, mode, mesh, s, palm=None)
+
+
+def _finish(spec, finger_q: dict, targets: dict, mode: str, mesh, s: SimSettings, palm: str | None) -> SimScene:
+    try:
+        model = spec.compile()
+    except Exception as exc:
+        raise RobotError(f"cannot compile the simulation scene: {exc}") from exc
+    data = mujoco.MjData(model)
+    for name, value in finger_q.items():
+        data.qpos[model.jnt_qposadr[model.joint(name).id]] = value
+    ctrl = np.zeros(model.nu)
+    for a in range(model.nu):
+        jname = model.joint(model.actuator_trnid[a, 0]).name
+        ctrl[a] = targets[jname]
+    obj = model.body(OBJECT).id
+    owner: dict[int, int] = {}
+    tips = []
+    for g in range(model.ngeom):
+        name = model.geom(g).name
+        if model.geom_bodyid[g] == obj or model.geom_contype[g] == 0:
+            continue
+        num = 0
+        b = int(model.geom_bodyid[g])
+        while b > 0:
+            bname = model.body(b).name
+            if bname.startswith("f") and bname[1:2].isdigit():
+                num = int(bname[1])
+                break
+            if bname.startswith("finger"):
+                num = int(bname[6:])
+                break
+            b = int(model.body_parentid[b])
+        owner[g] = num
+        if name.startswith("tip"):
+            tips.append(g)
+    objg = tuple(g for g in range(model.ngeom) if model.geom_bodyid[g] == obj)
+    palm_site = model.site(palm).id if palm else -1
+    scene = SimScene(model, data, obj, palm_site, ctrl, owner, tuple(tips), objg, mesh, mode,
+                     info={"mass": float(model.body_mass[obj]), "qpos0": data.qpos.copy()})
+    scene.reset()
+    return scene

@@ -1,0 +1,91 @@
+"""The breaking push: bisection on k of a push k * M at the fatal spot.
+
+Two probes first (``0.9 M`` and ``1.1 M``, the ones the report counts), then the
+bracket is widened (halving / doubling k) until one push holds and one slips,
+then bisected down to ``tol`` in k. Assumes that a push that slips at k slips at
+every larger k; each probe is recorded, and a held push above a slipped one is
+flagged (``monotone = False``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from graspsim.physics.harness import PushOutcome, Settled, push
+from graspsim.physics.scene import SimScene
+from graspsim.physics.settings import SimSettings
+
+
+@dataclass(frozen=True)
+class BreakingPush:
+    """Result of the search.
+
+    measure : [N] the M used as unit. k_hold : largest k that held (0 if none);
+    k_slip : smallest k that slipped (inf if none up to ``k_max``). force : [N]
+    breaking push estimate ``(k_hold + k_slip) / 2 * M`` (k_hold * M when nothing
+    slipped, 0 when nothing held). ratio : force / M. held_09, slipped_11 : the two
+    probes. monotone : no probe held above one that slipped. probes : (k, outcome).
+    """
+
+    measure: float
+    k_hold: float
+    k_slip: float
+    force: float
+    ratio: float
+    held_09: bool
+    slipped_11: bool
+    monotone: bool
+    probes: tuple[tuple[float, PushOutcome], ...]
+
+
+def breaking_push(scene: SimScene, settled: Settled, point, direction, measure: float,
+                  settings: SimSettings, *, tol: float = 0.02, k_min: float = 0.05,
+                  k_max: float = 8.0) -> BreakingPush:
+    """Search the breaking push at ``point`` along ``direction`` (object frame) in units
+    of ``measure`` [N] > 0."""
+    probes: dict[float, PushOutcome] = {}
+
+    def probe(k: float) -> bool:
+        if k not in probes:
+            probes[k] = push(scene, settled, point, direction, k * measure, settings)
+        return probes[k].held
+
+    held_09 = probe(0.9)
+    slipped_11 = not probe(1.1)
+    lo = max((k for k, o in probes.items() if o.held), default=0.0)
+    hi = min((k for k, o in probes.items() if not o.held), default=float("inf"))
+    k = 0.9
+    while lo == 0.0 and k > k_min:
+        k /= 2
+        if probe(k):
+            lo = k
+        else:
+            hi = min(hi, k)
+    k = 1.1
+    while hi == float("inf") and k < k_max:
+        k *= 2
+        if probe(k):
+            lo = max(lo, k)
+        else:
+            hi = k
+    if lo > 0 and hi < float("inf"):
+        while hi - lo > tol:
+            mid = 0.5 * (lo + hi)
+            if probe(mid):
+                lo = mid
+            else:
+                hi = mid
+    held = [k for k, o in probes.items() if o.held]
+    slipped = [k for k, o in probes.items() if not o.held]
+    monotone = not held or not slipped or max(held) < min(slipped)
+    if lo == 0.0:
+        ratio = 0.0
+    elif hi == float("inf"):
+        ratio = lo
+    else:
+        ratio = 0.5 * (lo + hi)
+    return BreakingPush(
+        measure=float(measure), k_hold=float(lo), k_slip=float(hi), force=ratio * measure, ratio=ratio,
+        held_09=held_09, slipped_11=slipped_11, monotone=monotone,
+        probes=tuple(sorted(probes.items())),
+    )

@@ -1,0 +1,18 @@
+"""Recordings for the rerun viewer: the resistibility map, the fatal spot, contacts and the robot, per step.
+
+The only package importing rerun. Pipeline: a sweep step hands its ``last_state()``
+(:mod:`graspsim.record.state`) to a :class:`Recorder` (``begin`` / ``log_step`` / ``end``),
+which writes a ``.rrd`` file headless and a PNG of the coloured object
+(:mod:`graspsim.record.png`). :mod:`graspsim.record.viewer` finds recordings and opens them.
+See docs/recording.md.
+"""
+
+from graspsim.record.recorder import Recorder, timeline_name
+from graspsim.record.single import record_grasp
+from graspsim.record.state import StepState, normalise_state, step_state
+from graspsim.record.viewer import resolve_recordings, rerun_executable, spawn_viewer
+
+__all__ = [
+    "Recorder", "StepState", "normalise_state", "record_grasp", "rerun_executable", "resolve_recordings",
+    "spawn_viewer", "step_state", "timeline_name",
+]

@@ -1,0 +1,96 @@
+import numpy as np
+import pytest
+import trimesh
+
+import graspsim as g
+from graspsim.measure.forces import force_model
+from graspsim.measure.reference import rho_lps
+from graspsim.measure.resistibility import blue_red
+from grasps import U_SHAPE, grasp_cases, random_contacts, random_polygon_contacts
+
+
+def _fc_cases(count, seed):
+    for name, mesh, cs, s in grasp_cases(count, seed):
+        ows = g.ObjectWrenchSpace.from_mesh(mesh)
+        if g.is_force_closure(cs, ows.origin, s):
+            yield mesh, ows, cs, s
+
+
+def test_every_corner_equals_its_literal_lp():
+    n = 0
+    for mesh, ows, cs, s in _fc_cases(80, seed=31):
+        r = g.resistibility(ows, cs, s)
+        ref = rho_lps(force_model(cs, ows.origin, s), -ows.wrenches)
+        assert np.allclose(r.corner, ref, rtol=1e-9, atol=0)
+        n += 1
+    assert n >= 5
+
+
+def test_map_on_a_large_mesh_matches_literal_lps_on_a_sample():
+    mesh = trimesh.creation.icosphere(3, 0.05)
+    mesh.apply_scale([1.0, 0.7, 0.5])
+    ows = g.ObjectWrenchSpace.from_mesh(mesh)
+    rng = np.random.default_rng(4)
+    while True:
+        cs = random_contacts(mesh, rng, 3, mu=(0.5, 0.9))
+        if g.is_force_closure(cs, ows.origin):
+            break
+    r = g.resistibility(ows, cs)
+    sample = rng.choice(len(ows), 300, replace=False)
+    ref = rho_lps(force_model(cs, ows.origin, 8), -ows.wrenches[sample])
+    assert np.allclose(r.corner[sample], ref, rtol=1e-9)
+    assert r.n_lps < len(ows) / 5  # bases certify many corners at once
+    assert np.isclose(r.minimum, g.grasp_quality(ows, cs).value, rtol=1e-9)
+
+
+def test_face_and_vertex_maps_are_minima_over_corners():
+    mesh, ows, cs, s = next(_fc_cases(40, seed=2))
+    r = g.resistibility(ows, cs, s)
+    for f in range(len(mesh.faces)):
+        assert r.face[f] == r.corner[ows.faces == f].min()
+    for v in range(len(mesh.vertices)):
+        assert r.vertex[v] == r.corner[ows.corner_vertex == v].min()
+    # 1/R is convex along a face: the face minimum is below every interior point
+    f = int(np.argmin(r.face))
+    tri = mesh.triangles[f]
+    model = force_model(cs, ows.origin, s)
+    w = np.random.default_rng(0).dirichlet([1, 1, 1], size=20)
+    pts = w @ tri
+    u = -mesh.face_normals[f]
+    z = np.hstack([np.tile(u, (20, 1)), np.cross(pts - ows.origin, u)])
+    inner = rho_lps(model, -z)
+    assert np.all(inner >= r.face[f] * (1 - 1e-9))
+
+
+def test_planar_map_and_centroid_mode():
+    rng = np.random.default_rng(8)
+    ows = g.ObjectWrenchSpace.from_polygon(U_SHAPE)
+    while True:
+        cs = random_polygon_contacts(U_SHAPE, rng, 3)
+        if g.is_force_closure(cs, ows.origin):
+            break
+    r = g.resistibility(ows, cs)
+    assert r.vertex.shape == (len(U_SHAPE),) and np.isclose(r.minimum, g.grasp_quality(ows, cs).value)
+    cen = g.ObjectWrenchSpace.from_polygon(U_SHAPE, points="centroid")
+    rc = g.resistibility(cen, cs)
+    assert rc.corner.shape == (len(U_SHAPE),) and np.all(rc.face == rc.corner)
+
+
+def test_not_force_closure_map_is_the_literal_one():
+    box = trimesh.creation.box((0.1, 0.1, 0.1))
+    ows = g.ObjectWrenchSpace.from_mesh(box)
+    cs = [g.Contact([-0.05, 0, 0], [-1, 0, 0], 0.5, 1.0), g.Contact([0.05, 0, 0], [1, 0, 0], 0.5, 1.0)]
+    r = g.resistibility(ows, cs)
+    assert not r.force_closure and r.minimum == 0.0 and r.corner.max() > 0
+
+
+def test_colours_blue_strong_red_weak():
+    vals = np.array([1.0, 3.0, 2.0, np.nan])
+    c = blue_red(vals)
+    assert tuple(c[0, :3]) == (255, 0, 0) and tuple(c[1, :3]) == (0, 0, 255)
+    assert tuple(c[3, :3]) == (128, 128, 128)
+    mesh, ows, cs, s = next(_fc_cases(40, seed=2))
+    r = g.resistibility(ows, cs, s)
+    q = g.grasp_quality(ows, cs, s)
+    faces_rgba = r.colors("face")
+    assert tuple(faces_rgba[q.fatal.face, :3]) == (255, 0, 0)  # the fatal face is at the red end
