@@ -65,7 +65,8 @@ def test_open_mesh_and_degenerate_faces_warn_with_counts():
     v = np.vstack([m.vertices, [[0.05, 0.05, 0.05]]])
     faces = np.vstack([m.faces, [[0, 0, 1], [2, 2, 2]]])
     deg = trimesh.Trimesh(v, faces, process=False)
-    with pytest.warns(errors.DegenerateFacesWarning, match="skipped 2"):
+    with pytest.warns(errors.DegenerateFacesWarning, match="skipped 2"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", errors.OpenMeshWarning)  # the extra vertex opens it too
         ows = g.ObjectWrenchSpace.from_mesh(deg)
     assert len(ows) == 36 and ows.skipped_faces.tolist() == [12, 13]
 

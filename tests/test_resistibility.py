@@ -94,3 +94,18 @@ def test_colours_blue_strong_red_weak():
     q = g.grasp_quality(ows, cs, s)
     faces_rgba = r.colors("face")
     assert tuple(faces_rgba[q.fatal.face, :3]) == (255, 0, 0)  # the fatal face is at the red end
+
+
+def test_not_force_closure_maps_equal_the_literal_lps():
+    n = 0
+    for name, mesh, cs, s in grasp_cases(40, seed=41):
+        ows = g.ObjectWrenchSpace.from_mesh(mesh)
+        if g.is_force_closure(cs, ows.origin, s):
+            continue
+        r = g.resistibility(ows, cs, s)
+        ref = rho_lps(force_model(cs, ows.origin, s), -ows.wrenches)
+        ref[ref < 1e-9 * sum(c.max_force for c in cs)] = 0.0
+        assert np.allclose(r.corner, ref, rtol=1e-9, atol=1e-12), name
+        assert r.n_lps <= len(ows)
+        n += 1
+    assert n >= 10

@@ -69,7 +69,7 @@ def test_grid_and_zip_sweeps():
 @pytest.mark.parametrize("path", sorted((REPO / "scenarios").glob("*.toml")), ids=lambda p: p.name)
 def test_every_shipped_scenario_parses(path):
     sc = load_scenario(path)
-    assert sc.contacts and sc.name
+    assert (sc.contacts or sc.grasp is not None) and sc.name
 
 
 def test_mesh_path_resolved_relative_to_the_file(tmp_path):
@@ -123,8 +123,8 @@ def test_missing_file():
 
 def test_reserved_sections_are_kept_and_validated_by_registered_readers(tmp_path, monkeypatch):
     text = GOOD + '\n[palm]\nposition = [0, 0, 0.2]\n'
-    assert load_scenario(write(tmp_path, text)).palm == {"position": [0, 0, 0.2]}
     monkeypatch.setattr(loader_mod, "_SECTION_READERS", {})
+    assert load_scenario(write(tmp_path, text)).palm == {"position": [0, 0, 0.2]}
 
     def reader(table, source, base_dir):
         if "position" not in table:

@@ -118,7 +118,7 @@ def test_registered_step_kinds_are_asked_first(tmp_path, monkeypatch):
     monkeypatch.setattr(step_mod, "_FACTORIES", [])
     register_step("fake", lambda sc: Stopping() if sc.palm is not None else None)
     assert registered_steps() == ("fake", "measure")
-    sc = parse_scenario({"version": 1, "object": {"shape": "rectangle"}, "palm": {"x": 1},
+    sc = parse_scenario({"version": 1, "object": {"shape": "rectangle"}, "palm": {"position": [0.6, 0, 0.4], "approach": [1, 0, 0], "up": [0, 0, 1]},
                          "contacts": [{"point": [0, 0.025], "path": {"parameter": "s", "direction": [1, 0]}}],
                          "sweep": {"parameters": [{"name": "s", "values": [1.0, 2.0]}]}})
     res = run_sweep(sc, tmp_path / "o", progress=False)

@@ -2,7 +2,8 @@
 
 NAME is looked up, in order: a registered paper experiment (``graspsim paper --list``:
 fig7 ... and any added later); a scenario of the repository's ``scenarios/`` folder
-by file stem, or the one stem containing NAME (``rook`` -> ``grasp_rook``); an
+by file stem, or the one stem containing NAME, a paper one (``paper3d_*``, ``fig*``)
+preferred (``rook`` -> ``paper3d_rook`` over ``grasp_rook``); an
 experiment whose name or title mentions NAME; a built-in object (dolphin, rook,
 boomerang, lion) with nothing of the above: a demo pinch on its fine mesh, finger 3
 sliding away from finger 2 (the paper's Fig. 13 set-up for the dolphin and the lion).
@@ -17,6 +18,8 @@ from pathlib import Path
 NAME = "replay"
 HELP = "Re-run a paper experiment or scenario (fig8, rook, dolphin, ...) with recordings and open the viewer."
 
+#: scenario stems preferred when several contain NAME (the paper's experiments)
+PAPER_PREFIXES = ("paper", "fig")
 #: steps of the built-in object demo sweep
 DEMO_STEPS = 12
 
@@ -78,8 +81,9 @@ def resolve(name: str) -> tuple[str, object]:
         return "scenario", scen[name]
     low = name.lower()
     hits = [p for s, p in scen.items() if low in s.lower()]
-    if len(hits) == 1:
-        return "scenario", hits[0]
+    paper = [p for p in hits if p.stem.startswith(PAPER_PREFIXES)]
+    if len(hits) == 1 or len(paper) == 1:
+        return "scenario", (paper or hits)[0]
     ehits = [e for e in exps.values() if low in e.name.lower() or low in e.title.lower()]
     if len(ehits) == 1:
         return "experiment", ehits[0]

@@ -62,6 +62,10 @@ class GaugeSolver:
         self.m = self.N.shape[1]
         self._lp = None
         self.n_lps = 0
+        self._M = np.hstack([self.C, -self.b[:, None]])  # rows of the gauge LP in z = (y', t)
+        self._c = np.zeros(self.m + 1)
+        self._c[self.m] = 1.0
+        self._active = None  # active rows of the last optimal basis (warm start)
 
     # ------------------------------------------------------------ interior
     def center(self) -> tuple[float, np.ndarray]:
@@ -86,21 +90,23 @@ class GaugeSolver:
             raise SolverError(f"the interior-force LP ended {status}")
         return float(z[m]), z[:m]
 
-    # ------------------------------------------------------------ bounds
-    def g(self, D: np.ndarray) -> np.ndarray:
-        """``g(d) = A G+ d`` for rows of ``D`` (K, dw) -> (K, R)."""
-        return D @ self.AGp.T
-
-    def upper_bounds(self, gD: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """``gamma <= max_r g_r / s_r`` with ``s = b - C y`` (all > 0). gD (K, R) -> (K,)."""
-        s = self.b - self.C @ y
-        return np.max(gD * (1.0 / s), axis=1)
-
     # ------------------------------------------------------------ exact LP
-    def solve(self, d: np.ndarray) -> Solved:
-        """Exact ``gamma(d)`` for one direction by the (1 + m)-variable LP."""
+    def solve(self, d: np.ndarray, strict: bool = True) -> "Solved | np.ndarray | None":
+        """Exact ``gamma(d)`` for one direction by the (1 + m)-variable LP.
+
+        With ``strict=False`` (grasps that are not force closure), a ``d`` that no
+        positive multiple of the grasp can produce (``rho(d) = 0``) returns instead a
+        Farkas certificate ``lam`` (``lam >= 0``, ``C^T lam = 0``, ``b . lam = 0``):
+        every ``d'`` with ``lam . g(d') > 0`` has ``rho(d') = 0`` too; None if HiGHS gives none.
+        """
         R, m = self.C.shape
         g = self.AGp @ d
+        if self._active is not None:
+            out = self._dual_simplex(-g)
+            if out is not None:
+                self.n_lps += 1
+                if isinstance(out, Solved) or not strict:
+                    return out
         if self._lp is None:
             c = np.zeros(m + 1)
             c[m] = 1.0
@@ -114,12 +120,75 @@ class GaugeSolver:
             self._lp.set_row_bounds(self._rows, self._ninf, -g)
         status, z, obj, rdual, _ = self._lp.solve()
         self.n_lps += 1
+        if status == "infeasible" and not strict:
+            return self._farkas(g)
         if status != "optimal":
             raise SolverError(f"gauge LP ended {status}: the grasp is not force closure")
         t = float(z[m])
         rows, cols = self._lp.basis()
         lam = np.maximum(-rdual, 0.0)
+        if not cols.any() and rows.sum() == m + 1:
+            self._active = np.flatnonzero(rows)  # a warm start for the next direction
         return Solved(gamma=t, y=z[:m] / t if t > 0 else z[:m], lam=lam, rows=rows, cols=cols)
+
+    def _dual_simplex(self, h: np.ndarray, max_pivots: int = 60):
+        """``min t  s.t.  M z <= h`` by the dual simplex from the last optimal basis.
+
+        Costs do not depend on ``d``, so the last optimal basis is dual feasible for
+        every right-hand side: only primal feasibility is restored, usually in a few
+        pivots. Returns a :class:`Solved`, a Farkas certificate (``rho = 0``), or None
+        (singular basis or too many pivots: the caller falls back to HiGHS).
+        """
+        M, c = self._M, self._c
+        active = self._active.copy()
+        eps = 1e-12 * max(1.0, float(np.abs(h).max()))
+        for _ in range(max_pivots):
+            try:
+                Binv = np.linalg.inv(M[active])
+            except np.linalg.LinAlgError:
+                return None
+            z = Binv @ h[active]
+            mu = -(c @ Binv)  # duals of the active rows, >= 0
+            if mu.min() < -1e-9:
+                return None
+            r = M @ z - h
+            q = int(np.argmax(r))
+            if r[q] <= eps:
+                self._active = active
+                R, m1 = M.shape
+                rows = np.zeros(R, dtype=bool)
+                rows[active] = True
+                lam = np.zeros(R)
+                lam[active] = np.maximum(mu, 0.0)
+                t = float(z[-1])
+                return Solved(gamma=t, y=z[:-1] / t if t > 0 else z[:-1], lam=lam, rows=rows,
+                              cols=np.zeros(m1, dtype=bool))
+            w = M[q] @ Binv
+            pos = w > 1e-12 * np.abs(w).max()
+            if not pos.any():
+                ray = np.zeros(M.shape[0])
+                ray[q] = 1.0
+                ray[active] = np.maximum(-w, 0.0)
+                return ray  # Farkas: M^T ray = 0, h . ray = -r_q < 0
+            i = int(np.flatnonzero(pos)[np.argmin(mu[pos] / w[pos])])
+            active[i] = q
+        return None
+
+    def _farkas(self, g: np.ndarray) -> np.ndarray | None:
+        ok, has, ray = self._lp.h.getDualRay()
+        if not has:
+            return None
+        ray = np.asarray(ray, float)
+        for lam in (ray, -ray):
+            scale = np.abs(lam).max()
+            if scale == 0 or lam @ g <= 1e-9 * scale * np.abs(g).max():
+                continue
+            lam = np.where(lam > -1e-12 * scale, np.maximum(lam, 0.0), np.nan)
+            if np.isnan(lam).any():
+                continue
+            if np.abs(self.C.T @ lam).max() <= 1e-10 * scale and abs(self.b @ lam) <= 1e-10 * scale * max(1.0, self.b.max()):
+                return lam
+        return None
 
     def certifier(self, sol: Solved):
         """From an optimal basis: ``(H, T)`` with basic solution ``z(d) = T d`` and row

@@ -79,8 +79,8 @@ class LinearProgram:
         h = _new_highs()
         h.setOptionValue("presolve", "on" if presolve else "off")
         h.setOptionValue("solver", "simplex")
-        h.setOptionValue("primal_feasibility_tolerance", 1e-12)
-        h.setOptionValue("dual_feasibility_tolerance", 1e-12)
+        h.setOptionValue("primal_feasibility_tolerance", 1e-10)
+        h.setOptionValue("dual_feasibility_tolerance", 1e-10)
         status = h.passModel(lp)
         if status == highspy.HighsStatus.kError:
             raise SolverError("HiGHS rejected the LP model")

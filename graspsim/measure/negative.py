@@ -30,12 +30,16 @@ def effort_rows(model: ForceModel, negative: str) -> tuple[np.ndarray, np.ndarra
     raise InvalidInputError(f"negative must be one of {list(NEGATIVE_SETS)}, got {negative!r}")
 
 
-def helping_force(model: ForceModel, D: np.ndarray, negative: str = "w1") -> tuple[float, np.ndarray, np.ndarray, int]:
+def helping_force(model: ForceModel, D: np.ndarray, negative: str = "w1",
+                  DT: np.ndarray | None = None) -> tuple[float, np.ndarray, np.ndarray, int]:
     """Least total helping force.
 
     D : (K, dw) disturbance wrenches ``-z_k``. Returns ``(total, ks, rho, n_lps)``:
     the optimum, the OWS points with nonzero ``rho`` and those ``rho`` [N].
+    ``DT``: ``D.T`` C-contiguous, if the caller has it (faster pricing).
     """
+    if DT is None:
+        DT = np.ascontiguousarray(D.T)
     dw, p = model.G.shape
     K = D.shape[0]
     E, e = effort_rows(model, negative)
@@ -46,7 +50,7 @@ def helping_force(model: ForceModel, D: np.ndarray, negative: str = "w1") -> tup
     dirs = np.vstack([np.eye(dw), -np.eye(dw), rng.normal(size=(4 * dw, dw))])
     scale = np.abs(D).max(axis=0)
     scale[scale == 0] = 1.0
-    S = np.unique(np.argmax((dirs / scale) @ D.T, axis=1))
+    S = np.unique(np.argmax((dirs / scale) @ DT, axis=1))
     big = 1e3
     nrow = dw + ns + ne
     # columns: x (free) | artificials (+,-) for the equilibrium rows | rho_S
@@ -70,7 +74,7 @@ def helping_force(model: ForceModel, D: np.ndarray, negative: str = "w1") -> tup
         if status != "optimal":
             raise InvalidInputError(f"helping-force LP ended {status}")
         pi = rdual[:dw]
-        rc = 1.0 - D @ pi
+        rc = 1.0 - pi @ DT
         rc[in_set] = np.inf
         new = np.flatnonzero(rc < -1e-12)
         if new.size:

@@ -22,8 +22,8 @@ from graspsim.measure.gauge import GaugeSolver
 from graspsim.measure.tolerances import tol
 from graspsim.measure.tree import WrenchTree
 
-_LEAF_ROUNDS = 60  # most exact LPs spent at the leaf level
-_POINT_PHASE = 400  # go to per-point bounds once this few points are undecided
+_LEAF_ROUNDS = 6  # most exact LPs spent at the leaf level
+_POINT_PHASE = 3000  # go to per-point bounds once this few points are undecided
 
 
 class _Policy:
@@ -32,25 +32,29 @@ class _Policy:
     def __init__(self, t: np.ndarray, Q: np.ndarray):
         self.t, self.Q = t, Q
 
-    def bracket(self, Dsub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        lo = Dsub @ self.t
-        viol = np.max(Dsub @ self.Q.T, axis=1)
+    def bracket(self, DT: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For the columns of ``DT`` (dw, n): (lower, upper) bounds on gamma."""
+        lo = self.t @ DT
+        viol = (self.Q @ DT).max(axis=0)
         return lo, lo + np.maximum(viol, 0.0)
 
     def leaf_upper(self, tree: WrenchTree) -> np.ndarray:
-        lo = tree.centers @ self.t + tree.halves @ np.abs(self.t)
+        lo = self.t @ tree.centers_t + np.abs(self.t) @ tree.halves_t
         return lo + np.maximum(tree.max_dot(self.Q), 0.0)
 
 
-def max_gauge(solver: GaugeSolver, D: np.ndarray, y0: np.ndarray, tree: WrenchTree | None = None) -> tuple[float, int]:
-    """``(max_k gamma(D[k]), argmax k)`` for a force-closure grasp with interior force ``y0``.
+def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchTree | None = None) -> tuple[float, int]:
+    """``(max_k gamma(DT[:, k]), argmax k)`` for a force-closure grasp with interior force ``y0``.
+
+    ``DT`` (dw, K): the disturbance wrenches ``-z_k`` as columns (C-contiguous).
 
     ``tree`` (a :class:`WrenchTree` over ``D``) lets whole leaves be bounded and dropped
     before any per-point work.
     """
     s0 = solver.b - solver.C @ y0
     Q0 = solver.AGp / s0[:, None]  # the constant policy y = y0
-    done = np.zeros(len(D), dtype=bool)  # an exact LP was solved there
+    K = DT.shape[1]
+    done = np.zeros(K, dtype=bool)  # an exact LP was solved there
     state = {"low": -np.inf, "k": -1}
     policies: list[_Policy] = []
 
@@ -59,7 +63,7 @@ def max_gauge(solver: GaugeSolver, D: np.ndarray, y0: np.ndarray, tree: WrenchTr
             state["low"], state["k"] = float(value), int(k)
 
     def solve_at(k: int) -> _Policy | None:
-        sol = solver.solve(D[k])
+        sol = solver.solve(DT[:, k])
         done[k] = True
         if sol.gamma >= state["low"] or k == state["k"]:
             raise_low(sol.gamma, k, force=True)
@@ -72,7 +76,7 @@ def max_gauge(solver: GaugeSolver, D: np.ndarray, y0: np.ndarray, tree: WrenchTr
         return pol
 
     if tree is None:
-        alive = np.arange(len(D))
+        alive = np.arange(K)
     else:
         leaf_ub = tree.max_dot(Q0)
         sizes = np.diff(tree.starts)
@@ -82,14 +86,14 @@ def max_gauge(solver: GaugeSolver, D: np.ndarray, y0: np.ndarray, tree: WrenchTr
                 break
             leaf = int(live[np.argmax(leaf_ub[live])])
             pts = tree.points(np.array([leaf]))
-            ub = _point_upper(D[pts], Q0, policies)
+            ub = _point_upper(DT[:, pts], Q0, policies)
             ub[done[pts]] = -np.inf
             if not np.isfinite(ub).any():
                 leaf_ub[leaf] = state["low"]
                 continue
             pol = solve_at(int(pts[np.argmax(ub)]))
             if pol is not None:
-                lo = D @ pol.t  # its facet bounds every point from below (cheap: K x dw)
+                lo = pol.t @ DT  # its facet bounds every point from below (cheap: K x dw)
                 j = int(np.argmax(lo))
                 raise_low(lo[j], j)
                 leaf_ub = np.minimum(leaf_ub, pol.leaf_upper(tree))
@@ -98,14 +102,14 @@ def max_gauge(solver: GaugeSolver, D: np.ndarray, y0: np.ndarray, tree: WrenchTr
         if state["k"] >= 0 and tree.leaf_of[state["k"]] not in set(live.tolist()):
             alive = np.append(alive, state["k"])
 
-    Da = D[alive]
+    Da = DT[:, alive]
     upper = _point_upper(Da, Q0, [])
     exact = np.zeros(len(alive), dtype=bool)
     for pol in policies[-8:]:
         _apply(pol, Da, upper, exact, alive, raise_low)
     while True:
         keep = (upper > state["low"] * (1.0 + tol.prune)) | (alive == state["k"])
-        alive, upper, exact, Da = alive[keep], upper[keep], exact[keep], Da[keep]
+        alive, upper, exact, Da = alive[keep], upper[keep], exact[keep], Da[:, keep]
         open_ = ~(done[alive] | exact)
         if not open_.any():
             break
@@ -117,10 +121,16 @@ def max_gauge(solver: GaugeSolver, D: np.ndarray, y0: np.ndarray, tree: WrenchTr
     return state["low"], state["k"]
 
 
-def _point_upper(Dsub: np.ndarray, Q0: np.ndarray, policies) -> np.ndarray:
-    ub = np.max(Dsub @ Q0.T, axis=1)
-    for pol in policies:
-        ub = np.minimum(ub, pol.bracket(Dsub)[1])
+def _point_upper(DT: np.ndarray, Q0: np.ndarray, policies) -> np.ndarray:
+    """The best upper bound from y0 and every policy, for a few columns of ``DT`` at once."""
+    ub = (Q0 @ DT).max(axis=0)
+    if policies:
+        R = Q0.shape[0]
+        t = np.stack([p.t for p in policies])  # (P, dw)
+        Q = np.concatenate([p.Q for p in policies])  # (P R, dw)
+        lo = t @ DT  # (P, n)
+        viol = (Q @ DT).reshape(len(policies), R, -1).max(axis=1)
+        ub = np.minimum(ub, (lo + np.maximum(viol, 0.0)).min(axis=0))
     return ub
 
 

@@ -87,6 +87,13 @@ class Quality:
         return out
 
 
+def disturbances_t(ows: ObjectWrenchSpace) -> np.ndarray:
+    """The disturbance wrenches ``-z_k`` as columns, (dw, K) C-contiguous (cached)."""
+    if "DT" not in ows._cache:
+        ows._cache["DT"] = np.ascontiguousarray(-ows.wrenches.T)
+    return ows._cache["DT"]
+
+
 def wrench_tree(ows: ObjectWrenchSpace) -> WrenchTree | None:
     """The OWS's box hierarchy (built once, cached); None for small objects."""
     if len(ows) < 2000:
@@ -145,7 +152,7 @@ def grasp_quality(
         margin, y0 = solver.center()
         fc = margin > zero
     if fc:
-        gamma, k = max_gauge(solver, D, y0, wrench_tree(ows))
+        gamma, k = max_gauge(solver, disturbances_t(ows), y0, wrench_tree(ows))
         M = 1.0 / gamma
         fatal = FatalSpot(face=int(ows.faces[k]), point=ows.points[k].copy(), force=M * ows.directions[k])
         return Quality(
@@ -153,7 +160,7 @@ def grasp_quality(
             time_s=time.perf_counter() - t0, n_lps=solver.n_lps + 1, negative=negative,
             extra={"fatal_index": k},
         )
-    total, ks, rho, n_lps = helping_force(model, D, negative)
+    total, ks, rho, n_lps = helping_force(model, D, negative, disturbances_t(ows))
     if total <= zero:
         total, ks, rho = 0.0, ks[:0], rho[:0]
     helping = tuple(

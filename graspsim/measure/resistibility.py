@@ -13,10 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from graspsim.measure.gauge import GaugeSolver
+from graspsim.measure.gauge import GaugeSolver, Solved
 from graspsim.measure.ows import ObjectWrenchSpace
-from graspsim.measure.quality import prepare
-from graspsim.measure.reference import rho_lps
+from graspsim.measure.quality import disturbances_t, prepare
 from graspsim.measure.tolerances import tol
 
 
@@ -56,27 +55,45 @@ def blue_red(values: np.ndarray) -> np.ndarray:
     return out
 
 
-def corner_gauges(solver: GaugeSolver, D: np.ndarray) -> np.ndarray:
-    """Exact ``gamma`` for every row of ``D`` (force-closure grasp)."""
-    K = len(D)
+def corner_gauges(solver: GaugeSolver, DT: np.ndarray, fc: bool = True) -> np.ndarray:
+    """Exact ``gamma`` (``inf`` where ``rho = 0``) for every column of ``DT`` (dw, K).
+
+    For a grasp that is not force closure (``fc=False``), a direction no positive
+    multiple of the grasp reaches gets a Farkas certificate from its LP, which settles
+    every other direction it separates (``rho = 0`` there) by one product too.
+    """
+    K = DT.shape[1]
     gamma = np.full(K, np.nan)
     m = solver.m
     slack = tol.certify * max(1.0, solver.model.scale)
+    todo = np.random.default_rng(0).permutation(K)
+    if not fc and not solver.full_rank:
+        # only wrenches in the span of the grasp can be produced at all
+        U = np.linalg.svd(solver.model.G)[0][:, : solver.rank]
+        off = np.linalg.norm(DT - U @ (U.T @ DT), axis=0) > 1e-12 * np.maximum(np.linalg.norm(DT, axis=0), 1e-300)
+        gamma[off] = np.inf
+        todo = todo[~off[todo]]
     # visit points in a fixed pseudo-random order: a large cone of directions sharing
     # one basis is then likely to be met early, and certifies many points at once
-    todo = np.random.default_rng(0).permutation(K)
     while todo.size:
         k = int(todo[0])
-        sol = solver.solve(D[k])
-        gamma[k] = sol.gamma
+        sol = solver.solve(DT[:, k], strict=fc)
         todo = todo[1:]
+        if not isinstance(sol, Solved):
+            gamma[k] = np.inf
+            if sol is not None and todo.size:
+                out = ((sol @ solver.AGp) @ DT[:, todo]) > slack
+                gamma[todo[out]] = np.inf
+                todo = todo[~out]
+            continue
+        gamma[k] = sol.gamma
         cert = solver.certifier(sol)
         if cert is None or todo.size == 0:
             continue
         H, T = cert
-        Dt = D[todo]
-        ok = (Dt @ H.T).max(axis=1) <= slack
-        gamma[todo[ok]] = Dt[ok] @ T[m]
+        Dt = DT[:, todo]
+        ok = (H @ Dt).max(axis=0) <= slack
+        gamma[todo[ok]] = T[m] @ Dt[:, ok]
         todo = todo[~ok]
     return gamma
 
@@ -85,19 +102,15 @@ def resistibility(ows: ObjectWrenchSpace, contacts, edges: int = 8, *, surface_t
     """The exact resistibility map of a grasp, per face corner, per face and per vertex."""
     t0 = time.perf_counter()
     model = prepare(ows, list(contacts), edges, surface_tol)
-    D = -ows.wrenches
     solver = GaugeSolver(model)
     fc = False
     if solver.full_rank:
         margin, _ = solver.center()
         fc = margin > tol.zero * model.scale
-    if fc:
-        rho = 1.0 / corner_gauges(solver, D)
-        n_lps = solver.n_lps + 1
-    else:
-        rho = rho_lps(model, D)
-        rho[rho < tol.zero * model.scale] = 0.0
-        n_lps = len(D)
+    with np.errstate(divide="ignore"):
+        rho = 1.0 / corner_gauges(solver, disturbances_t(ows), fc)
+    rho[rho < tol.zero * model.scale] = 0.0
+    n_lps = solver.n_lps + 1
     nf, nv = len(ows.face_vertices), len(ows.vertices)
     face = np.full(nf, np.inf)
     np.minimum.at(face, ows.faces, rho)

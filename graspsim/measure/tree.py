@@ -22,6 +22,8 @@ class WrenchTree:
     starts: np.ndarray
     centers: np.ndarray
     halves: np.ndarray
+    centers_t: np.ndarray
+    halves_t: np.ndarray
 
     @classmethod
     def build(cls, D: np.ndarray, leaf: int = 16) -> "WrenchTree":
@@ -51,11 +53,12 @@ class WrenchTree:
             leaf_of[l] = i
             lo[i] = D[l].min(0)
             hi[i] = D[l].max(0)
-        return cls(order, leaf_of, starts, (lo + hi) / 2, (hi - lo) / 2)
+        c, h = (lo + hi) / 2, (hi - lo) / 2
+        return cls(order, leaf_of, starts, c, h, np.ascontiguousarray(c.T), np.ascontiguousarray(h.T))
 
     def max_dot(self, Q: np.ndarray) -> np.ndarray:
         """``max_{d in leaf box} max_r d . Q[r]`` for every leaf: (L,)."""
-        return np.max(self.centers @ Q.T + self.halves @ np.abs(Q).T, axis=1)
+        return (Q @ self.centers_t + np.abs(Q) @ self.halves_t).max(axis=0)
 
     def points(self, leaves: np.ndarray) -> np.ndarray:
         """Indices of the points in the given leaves."""

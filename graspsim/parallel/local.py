@@ -1,8 +1,9 @@
 """Executors on this machine: in-process (one worker) and a process pool (several).
 
 An executor's ``run(jobs, tasks)`` yields a StepOutcome per task as steps
-finish, in any order. The pool uses the ``spawn`` start method (no state
-inherited from the parent, the same on every OS) with BLAS / OpenMP thread
+finish, in any order. The pool uses the ``forkserver`` start method where
+available (``spawn`` elsewhere): no state inherited from the parent's
+threads, graspsim imported once by the server; with BLAS / OpenMP thread
 pools capped at 1 in each worker, so N workers on N cores scale. It keeps at
 most ``2 * workers`` chunks in flight, so memory stays flat on huge sweeps and
 a kill loses at most those chunks' work (their steps rerun on resume).
@@ -20,6 +21,20 @@ from graspsim.errors import GraspsimError
 from graspsim.parallel import worker
 from graspsim.parallel.work import Job, Task, chunked
 from graspsim.store.records import StepOutcome
+
+
+#: Imported once by the fork server, so each worker starts with them loaded.
+PRELOAD = ("graspsim", "graspsim.parallel.worker", "graspsim.sweep.step", "graspsim.sweep.measure_step")
+
+
+def _context():
+    """``forkserver`` where the OS has it (a clean single-threaded server that imported PRELOAD forks
+    each worker: fast start, nothing inherited from the parent's threads), else ``spawn``."""
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(list(PRELOAD))
+        return ctx
+    return multiprocessing.get_context("spawn")
 
 
 class SerialExecutor:
@@ -51,7 +66,7 @@ class LocalExecutor:
     def run(self, jobs: list[Job], tasks: Iterable[Task], chunk: int = 1) -> Iterator[StepOutcome]:
         saved = {k: os.environ.get(k) for k in worker.THREAD_VARS}
         os.environ.update(worker.single_thread_env())  # inherited by the spawned workers before numpy loads
-        pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
+        pool = ProcessPoolExecutor(self.workers, mp_context=_context(),
                                    initializer=worker.init_worker, initargs=(jobs, self.cache_dir))
         try:
             batches = chunked(tasks, chunk)

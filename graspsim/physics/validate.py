@@ -90,7 +90,7 @@ def validate_scenario(scenario, out, settings: SimSettings | None = None, *, edg
             row: dict = {"converged": False}
             try:
                 points, normals, fr = step.targets(params, palm)
-                hold = palm if (step.palm is not None and step.palm.hold) else None
+                hold = (palm[1], palm[0]) if (palm is not None and step.palm.hold) else None
                 res = step.scene.step(list(zip(points, normals)), hold, q_prev, friction=fr[0], measure=False)
                 if res.converged and res.contacts:
                     q_prev = res.q

@@ -27,7 +27,7 @@ from graspsim.sweep.runner import SweepResult, run_sweep
 SCENARIOS_DIR = Path(__file__).resolve().parents[2] / "scenarios"
 
 #: Modules whose import registers experiments, in replay order.
-EXPERIMENT_MODULES: list[str] = ["graspsim.sweep.planar_paper"]
+EXPERIMENT_MODULES: list[str] = ["graspsim.sweep.planar_paper", "graspsim.sweep.paper3d"]
 
 
 @dataclass

@@ -48,6 +48,7 @@ class RobotStep:
         from graspsim.robot.model import DEFAULT_OBJECT_POSITION
 
         self.scenario = scenario
+        self._last: dict | None = None
         self.robot_spec: RobotSpec = scenario.robot if scenario.robot is not None else RobotSpec()
         self.palm: PalmSpec | None = scenario.palm
         self.grasp: GraspSpec | None = scenario.grasp
@@ -144,8 +145,14 @@ class RobotStep:
         return np.array(points), np.array(normals), [c.friction for c in self.scenario.contacts]
 
     # ------------------------------------------------------------------- step
+    def last_state(self) -> dict | None:
+        """What the last call computed, for recordings (see docs/recording.md): the OWS,
+        the contacts and their quality, the posed MuJoCo model and data, the forces."""
+        return self._last
+
     def __call__(self, params: Mapping[str, float]) -> dict[str, Value]:
         t0 = time.perf_counter()
+        self._last = None
         palm = self.palm_pose(params)
         row: dict[str, Value] = {}
         if palm is not None:
@@ -177,6 +184,7 @@ class RobotStep:
         if not contacts:
             return self._flag(row, "every finger is singular (eq. 10 unbounded): no contact force", t0, True)
         self._measure(row, contacts)
+        self._last["residuals"] = np.asarray(res.residuals, dtype=float)
         row["converged"] = True
         row["error"] = ""
         row["time_ms"] = 1e3 * (time.perf_counter() - t0)
@@ -187,6 +195,9 @@ class RobotStep:
 
         m = self.scenario.measure
         q = grasp_quality(self.ows, contacts, edges=m.edges, negative=m.negative, surface_tol=float("inf"))
+        self._last = {"ows": self.ows, "contacts": contacts, "quality": q, "edges": m.edges,
+                      "model": self.scene.model, "data": self.scene.data, "object_pose": self.object_pose,
+                      "forces": np.array([c.max_force for c in contacts])}
         row.update(measure=float(q.value), force_closure=bool(q.force_closure), helping_total=float(q.helping_total),
                    rho_min=float(q.rho_min), measure_ms=1e3 * float(q.time_s))
         if q.fatal is not None:

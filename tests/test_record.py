@@ -1,0 +1,205 @@
+"""graspsim.record: the .rrd files of runs, single grasps and robot sweeps, checked with the bundled rerun CLI.
+
+``rerun rrd verify`` must pass; ``rerun rrd print`` must list the expected entity paths
+with one row per step; the colours must put the fatal face at the red end. No viewer
+is ever started here.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from graspsim.cli import main
+from graspsim.scenario import load_scenario
+
+REPO = Path(__file__).resolve().parents[1]
+SCEN = REPO / "scenarios"
+_CHUNK = re.compile(r"with (\d+) rows .* - (/\S*) - data columns: \[(.*)\]")
+
+
+def rerun_cli() -> Path:
+    """The ``rerun`` executable next to this Python; skips the test (visibly) when absent."""
+    exe = Path(sys.executable).parent / "rerun"
+    if not exe.is_file():
+        pytest.skip(f"rerun CLI not found next to {sys.executable} (pip install rerun-sdk)")
+    return exe
+
+
+def verify(path: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([str(rerun_cli()), "rrd", "verify", str(path)], capture_output=True, text=True,
+                          timeout=120)
+
+
+def chunks(path: Path) -> dict[str, dict[str, int]]:
+    """``rerun rrd print``: entity path -> {component column -> rows, summed over chunks}."""
+    out = subprocess.run([str(rerun_cli()), "rrd", "print", str(path)], capture_output=True, text=True,
+                         timeout=120, check=True).stdout
+    table: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
+    for line in out.splitlines():
+        m = _CHUNK.search(line)
+        if m:
+            for c in m.group(3).split():
+                table[m.group(2)][c] += int(m.group(1))
+    return table
+
+
+def small_planar(tmp_path: Path, steps: int = 5) -> Path:
+    text = (SCEN / "planar_c.toml").read_text().replace("steps = 49", f"steps = {steps}")
+    path = tmp_path / "planar_small.toml"
+    path.write_text(text)
+    return path
+
+
+# ----------------------------------------------------------------------------- runs
+def test_run_writes_a_verified_recording_with_every_step(tmp_path):
+    rerun_cli()
+    out = tmp_path / "run"
+    assert main(["run", str(small_planar(tmp_path)), "--out", str(out), "--no-progress"]) == 0
+    rrd = out / "run.rrd"
+    assert rrd.is_file() and (out / "map.png").stat().st_size > 1000
+    res = verify(rrd)
+    assert res.returncode == 0, res.stdout + res.stderr
+    t = chunks(rrd)
+    for entity in ("/world/object/mesh", "/world/object/contacts/points", "/world/object/contacts/cones",
+                   "/world/object/contacts/max_force", "/world/object/fatal", "/world/object/helping",
+                   "/world/object/colour_bar", "/legend", "/plots/measure", "/plots/force/F1", "/plots/force/F2"):
+        assert entity in t, f"{entity} missing; recorded: {sorted(t)}"
+    assert t["/plots/measure"]["Scalars:scalars"] == 5
+    assert t["/world/object/mesh"]["LineStrips3D:colors"] == 5        # the map, every step
+    assert t["/world/object/mesh"]["LineStrips3D:strips"] == 1        # the outline, once (static)
+    import json
+
+    assert "run.rrd" in json.loads((out / "meta.json").read_text())["files"]
+
+
+def test_no_rrd_writes_none(tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", str(small_planar(tmp_path, 2)), "--out", str(out), "--no-progress", "--no-rrd"]) == 0
+    assert not (out / "run.rrd").exists() and not (out / "map.png").exists()
+    assert (out / "results.csv").is_file()
+
+
+def test_measure_rrd_records_the_mesh_once_and_its_map(tmp_path, capsys):
+    rerun_cli()
+    rrd = tmp_path / "rook.rrd"
+    assert main(["measure", str(SCEN / "grasp_rook.toml"), "--rrd", str(rrd)]) == 0
+    assert "recording:" in capsys.readouterr().out
+    assert verify(rrd).returncode == 0
+    t = chunks(rrd)
+    mesh = t["/world/object/mesh"]
+    assert mesh["Mesh3D:vertex_positions"] == 1 and mesh["Mesh3D:triangle_indices"] == 1
+    assert mesh["Mesh3D:vertex_colors"] == 1
+    assert t["/world/object/fatal"]["Arrows3D:vectors"] == 1
+    assert rrd.with_suffix(".png").is_file()
+
+
+# ----------------------------------------------------------------------------- colours
+def _grasp(name="grasp_rook.toml"):
+    from graspsim import grasp_quality
+    from graspsim.sweep.measure_step import MeasureStep
+
+    sc = load_scenario(SCEN / name)
+    step = MeasureStep(sc)
+    contacts = step.contacts({n: 0.0 for n in sc.sweep.names})
+    return sc, step.ows, contacts, grasp_quality(step.ows, contacts, edges=8, surface_tol=float("inf"))
+
+
+def test_fatal_face_is_at_the_red_end(tmp_path):
+    from graspsim.record import Recorder
+
+    sc, ows, contacts, q = _grasp()
+    assert q.force_closure
+    rec = Recorder(tmp_path / "g.rrd", png=False)
+    rec.begin(sc)
+    rec.log_step(0, {}, {"measure": q.value}, {"ows": ows, "contacts": contacts, "quality": q})
+    rec.end()
+    colors = rec.last_colors
+    assert colors.shape == (len(ows.vertices), 4)
+    # plain reference: the per-vertex minimum over the corners, from an independent loop
+    from graspsim import resistibility
+
+    r = resistibility(ows, contacts, edges=8, surface_tol=float("inf"))
+    ref = np.full(len(ows.vertices), np.inf)
+    for k, v in enumerate(ows.corner_vertex):
+        ref[v] = min(ref[v], r.corner[k])
+    fatal_vertices = ows.face_vertices[q.fatal.face]
+    assert np.isclose(min(ref[v] for v in fatal_vertices), ref.min())  # the fatal face holds the weakest vertex
+    assert max(colors[v, 0] for v in fatal_vertices) == 255            # fully red ...
+    assert min(colors[v, 2] for v in fatal_vertices) == 0              # ... with no blue
+    strongest = int(np.argmax(ref))
+    assert tuple(colors[strongest, :3]) == (0, 0, 255)
+    assert np.isclose(ref.min(), q.value, rtol=1e-6)                   # red end = M newtons
+
+
+def test_planar_fatal_edge_is_red(tmp_path):
+    from graspsim.record import Recorder
+    from graspsim.sweep.measure_step import MeasureStep
+
+    sc = load_scenario(small_planar(tmp_path, 1))
+    step = MeasureStep(sc)
+    row = step({"offset": 0.0})
+    rec = Recorder(tmp_path / "p.rrd", png=tmp_path / "p.png")
+    rec.begin(sc, step)
+    rec.log_step(0, {"offset": 0.0}, row, step.last_state())
+    files = rec.end()
+    assert row["force_closure"]
+    assert tuple(rec.last_colors[row["fatal_face"], :3]) == (255, 0, 0)
+    assert files == [tmp_path / "p.rrd", tmp_path / "p.png"]
+
+
+def test_step_without_contacts_is_grey_not_stale(tmp_path):
+    from graspsim.record import Recorder
+
+    sc, ows, contacts, q = _grasp()
+    rec = Recorder(tmp_path / "g.rrd", png=False)
+    rec.begin(sc)
+    rec.log_step(0, {}, {"measure": q.value}, {"ows": ows, "contacts": contacts, "quality": q})
+    rec.log_step(1, {}, {}, {"ows": ows, "contacts": ()})
+    rec.end()
+    assert np.all(rec.last_colors[:, :3] == 128)
+
+
+def test_bad_state_is_refused(tmp_path):
+    from graspsim.errors import InvalidInputError
+    from graspsim.record import normalise_state
+
+    with pytest.raises(InvalidInputError, match="accepted"):
+        normalise_state({"ows": None, "colour": 1})
+    with pytest.raises(InvalidInputError, match="model"):
+        normalise_state({"model": object()})
+    with pytest.raises(InvalidInputError, match="object_pose"):
+        normalise_state({"object_pose": (np.eye(2), np.zeros(3))})
+    assert normalise_state(None) is None
+
+
+# ----------------------------------------------------------------------------- robot
+def test_robot_sweep_records_the_posed_arm_and_hand(tmp_path):
+    rerun_cli()
+    pytest.importorskip("mujoco")
+    shutil.copy(SCEN / "fig15_box.obj", tmp_path / "fig15_box.obj")
+    text = re.sub(r"(?m)^parameters = \[.*$", 'parameters = [{ name = "gap", start = 0.10, stop = 0.08, steps = 3 }]',
+                  (SCEN / "fig15_finger_config.toml").read_text())
+    (tmp_path / "fig15.toml").write_text(text)
+    out = tmp_path / "run"
+    assert main(["run", str(tmp_path / "fig15.toml"), "--out", str(out), "--no-progress", "--no-plots"]) == 0
+    rrd = out / "run.rrd"
+    assert verify(rrd).returncode == 0
+    t = chunks(rrd)
+    robot = [e for e in t if e.startswith("/world/robot/")]
+    assert "/world/robot/palm_body/palm_geom" in robot and len(robot) >= 20
+    assert all(t[e]["Transform3D:translation"] == 3 for e in robot)    # posed every step
+    assert all(t[e]["Mesh3D:vertex_positions"] == 1 for e in robot)    # meshes once
+    assert not any(e.endswith("/object") for e in robot)               # the object is drawn with its map
+    for i in (1, 2, 3):
+        assert t[f"/plots/ik_residual/tip{i}"]["Scalars:scalars"] == 3
+        assert t[f"/plots/force/F{i}"]["Scalars:scalars"] == 3
+    assert t["/world/object"]["Transform3D:translation"] == 3
+    assert t["/world/object/mesh"]["Mesh3D:vertex_colors"] == 3
