@@ -115,7 +115,7 @@ def force_model(contacts, origin: np.ndarray, edges: int = 8) -> ForceModel:
         )
     s = check_edges(edges) if dim == 3 else 2
     dw = wrench_dim(dim)
-    G_cols, rows, rhs, side, eff, blocks, bases, prims = [], [], [], [], [], [], [], []
+    G_cols, row_blocks, blocks, bases, prims = [], [], [], [], []
     col = 0
     for c in contacts:
         n, mu, F = c.normal, c.friction, c.max_force
@@ -138,28 +138,26 @@ def force_model(contacts, origin: np.ndarray, edges: int = 8) -> ForceModel:
             cap = -n
         k = B.shape[1]
         G_cols.append(W @ B)
-        blk = slice(col, col + k)
-        for r in sides:
-            rows.append((blk, r))
-            rhs.append(0.0)
-            side.append(True)
-        rows.append((blk, cap))
-        rhs.append(F)
-        side.append(False)
-        eff.append((blk, cap))
-        blocks.append(blk)
+        row_blocks.append((col, k, np.vstack([sides, cap]), F))
+        blocks.append(slice(col, col + k))
         bases.append(B)
         prims.append(pyramid_edges(c, s) @ W.T)
         col += k
     p = col
-    A = np.zeros((len(rows), p))
-    for i, (blk, r) in enumerate(rows):
-        A[i, blk] = r
-    E = np.zeros((len(eff), p))
-    for i, (blk, r) in enumerate(eff):
-        E[i, blk] = r
+    R = sum(len(r) for _, _, r, _ in row_blocks)
+    A = np.zeros((R, p))
+    b = np.zeros(R)
+    side = np.ones(R, dtype=bool)
+    E = np.zeros((len(contacts), p))
+    i = 0
+    for j, (c0, k, rows, F) in enumerate(row_blocks):
+        A[i : i + len(rows), c0 : c0 + k] = rows
+        b[i + len(rows) - 1] = F  # the cap is each contact's last row
+        side[i + len(rows) - 1] = False
+        E[j, c0 : c0 + k] = rows[-1]
+        i += len(rows)
     return ForceModel(
-        dim=dim, dw=dw, G=np.hstack(G_cols), A=A, b=np.array(rhs), side=np.array(side),
+        dim=dim, dw=dw, G=np.hstack(G_cols), A=A, b=b, side=side,
         effort=E, blocks=tuple(blocks), bases=tuple(bases), primitives=tuple(prims),
         max_forces=np.array([c.max_force for c in contacts]),
     )

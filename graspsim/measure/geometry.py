@@ -8,7 +8,7 @@ import numpy as np
 def closest_on_triangles(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
     """Closest point to ``p`` on each triangle.
 
-    p : (3,) float; tri : (F, 3, 3) float corners. Returns (F, 3).
+    p : (3,) or (F, 3) float (one point per triangle); tri : (F, 3, 3) float corners. Returns (F, 3).
     Ericson, *Real-Time Collision Detection*, 5.1.5, vectorised over faces.
     """
     a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
@@ -49,7 +49,7 @@ def closest_on_triangles(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
 
 
 def closest_on_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Closest point to ``p`` (2,) on each segment ``a[i]``-``b[i]`` ((E, 2) each). Returns (E, 2)."""
+    """Closest point to ``p`` ((2,) or (E, 2)) on each segment ``a[i]``-``b[i]`` ((E, 2) each). Returns (E, 2)."""
     d = b - a
     dd = np.einsum("ij,ij->i", d, d)
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -32,10 +32,15 @@ def _quiet_fd1():
         os.close(fd)
 
 
+_POOL: list = []  # HiGHS instances of finished LPs, cleared, for reuse (construction costs ~0.15 ms)
+
+
 def _new_highs():
     global _BANNER_DONE
     import highspy
 
+    if _POOL:
+        return _POOL.pop()
     if _BANNER_DONE:
         h = highspy.Highs()
     else:
@@ -44,6 +49,7 @@ def _new_highs():
         _BANNER_DONE = True
     h.setOptionValue("output_flag", False)
     h.setOptionValue("log_to_console", False)
+    h.setOptionValue("threads", 1)  # our LPs are tiny: HiGHS's worker threads only contend
     return h
 
 
@@ -128,6 +134,15 @@ class LinearProgram:
         if ms in (MS.kUnbounded, MS.kUnboundedOrInfeasible):
             return ("unbounded", None, None, None, None)
         raise SolverError(f"HiGHS stopped with status {self.h.modelStatusToString(ms)}")
+
+    def __del__(self) -> None:
+        h = getattr(self, "h", None)
+        if h is not None and len(_POOL) < 8:
+            try:
+                h.clearModel()
+            except Exception:  # interpreter shutdown: nothing to keep
+                return
+            _POOL.append(h)
 
     def basis(self) -> tuple[np.ndarray, np.ndarray]:
         """Nonbasic masks ``(rows at a bound, cols at a bound)`` of the last optimal basis."""

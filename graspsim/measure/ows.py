@@ -209,7 +209,9 @@ class ObjectWrenchSpace:
     @property
     def size(self) -> float:
         """Bounding-box diagonal of the object, metres."""
-        return float(np.linalg.norm(self.vertices.max(0) - self.vertices.min(0)))
+        if "size" not in self._cache:
+            self._cache["size"] = float(np.linalg.norm(self.vertices.max(0) - self.vertices.min(0)))
+        return self._cache["size"]
 
     @property
     def polygon(self) -> np.ndarray | None:
@@ -232,12 +234,17 @@ class ObjectWrenchSpace:
         )
 
     def closest(self, point) -> tuple[int, np.ndarray, np.ndarray, float]:
-        """Nearest surface point to ``point``: (face, foot point, outward normal, distance [m]).
+        """Nearest surface point to ``point``: (face, foot point, outward normal, distance [m])."""
+        p = as_vector(point, "point", (self.dim,))
+        face, foot, dist = self.closest_many(p[None, :])
+        return int(face[0]), foot[0], self.face_normals[face[0]].copy(), float(dist[0])
+
+    def closest_many(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Nearest surface points to each row of ``points`` (n, dim): (faces, feet, distances).
 
         Exact: a k-d tree over face centroids narrows the faces to those whose
         centroid is within (nearest centroid distance + largest face radius).
         """
-        p = as_vector(point, "point", (self.dim,))
         if "tree" not in self._cache:
             from scipy.spatial import cKDTree
 
@@ -247,17 +254,26 @@ class ObjectWrenchSpace:
             radius = float(np.linalg.norm(corners - cent[:, None], axis=2).max())
             self._cache["tree"] = (cKDTree(cent), ids, corners, radius)
         tree, ids, corners, radius = self._cache["tree"]
-        d0, _ = tree.query(p)
-        cand = np.asarray(tree.query_ball_point(p, d0 + radius + 1e-12), dtype=np.int64)
+        P = np.asarray(points, dtype=float)
+        d0, _ = tree.query(P)
+        cands = tree.query_ball_point(P, d0 + radius + 1e-12)
+        owner = np.concatenate([np.full(len(c), i) for i, c in enumerate(cands)])
+        cand = np.concatenate([np.asarray(c, dtype=np.int64) for c in cands])
         tri = corners[cand]
         if self.dim == 3:
-            feet = closest_on_triangles(p, tri)
+            feet = closest_on_triangles(P[owner], tri)
         else:
-            feet = closest_on_segments(p, tri[:, 0], tri[:, 1])
-        dist = np.linalg.norm(feet - p, axis=1)
-        k = int(np.argmin(dist))
-        face = int(ids[cand[k]])
-        return face, feet[k], self.face_normals[face].copy(), float(dist[k])
+            feet = closest_on_segments(P[owner], tri[:, 0], tri[:, 1])
+        dist = np.linalg.norm(feet - P[owner], axis=1)
+        faces = np.empty(len(P), dtype=np.int64)
+        best_feet = np.empty_like(P)
+        best = np.empty(len(P))
+        order = np.lexsort((dist, owner))  # by owner, nearest first
+        first = order[np.r_[True, owner[order][1:] != owner[order][:-1]]]
+        faces[owner[first]] = ids[cand[first]]
+        best_feet[owner[first]] = feet[first]
+        best[owner[first]] = dist[first]
+        return faces, best_feet, best
 
 
 def _check_mode(points: str) -> None:

@@ -22,7 +22,8 @@ from graspsim.measure.gauge import GaugeSolver
 from graspsim.measure.tolerances import tol
 from graspsim.measure.tree import WrenchTree
 
-_LEAF_ROUNDS = 6  # most exact LPs spent at the leaf level
+_LEAF_ROUNDS = 30  # most exact LPs spent at the leaf level
+_LEAF_PATIENCE = 3  # leaf rounds in a row that may fail to shrink the candidates by 10 %
 _POINT_PHASE = 3000  # go to per-point bounds once this few points are undecided
 
 
@@ -80,9 +81,16 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
     else:
         leaf_ub = tree.max_dot(Q0)
         sizes = np.diff(tree.starts)
+        best, stale = np.inf, 0
         for _ in range(_LEAF_ROUNDS):
             live = np.flatnonzero(leaf_ub > state["low"] * (1.0 + tol.prune))
-            if sizes[live].sum() <= _POINT_PHASE:
+            n_live = int(sizes[live].sum())
+            if n_live <= _POINT_PHASE:
+                break
+            # stop bounding leaves once a few rounds in a row no longer shrink the candidates
+            stale = stale + 1 if n_live > 0.9 * best else 0
+            best = min(best, n_live)
+            if stale >= _LEAF_PATIENCE:
                 break
             leaf = int(live[np.argmax(leaf_ub[live])])
             pts = tree.points(np.array([leaf]))

@@ -113,8 +113,9 @@ def prepare(ows: ObjectWrenchSpace, contacts, edges: int, surface_tol: float | N
         raise DimensionMismatchError(f"contacts are {model.dim}D but the object is {ows.dim}D")
     limit = tol.surface * ows.size if surface_tol is None else float(surface_tol)
     if math.isfinite(limit):
+        faces, feet, dists = ows.closest_many(np.array([c.point for c in contacts]))
         for i, c in enumerate(contacts):
-            face, foot, _, dist = ows.closest(c.point)
+            face, foot, dist = int(faces[i]), feet[i], float(dists[i])
             if dist > limit:
                 raise ContactOffSurfaceError(
                     f"contact {i + 1} at {c.point.tolist()} is {dist:.3g} m from the surface "
