@@ -74,6 +74,25 @@ def main() -> None:
         print(f"pipeline step {label}: {len(steps) / total:.1f} steps/s ({parts})")
     print(f"last step: F = {np.round(steps[-1].forces, 2)} N, M = {steps[-1].measure:.4f} N, "
           f"penetration {1e3 * steps[-1].penetration.depth:.3f} mm")
+    # the sphere is the measure's hardest case (every direction nearly as weak as the
+    # worst); the paper's own sweeps on the fine (10,000-face) objects, whole steps:
+    from pathlib import Path
+
+    from graspsim.scenario import load_scenario
+    from graspsim.sweep.step import make_step
+
+    root = Path(__file__).resolve().parents[1] / "scenarios"
+    for name in ("paper3d_dolphin", "paper3d_lion", "paper3d_boomerang", "paper3d_rook"):
+        sc = load_scenario(root / f"{name}.toml")
+        _, step = make_step(sc)
+        points = list(sc.sweep.points())
+        step(points[0])  # warm: caches and the first IK
+        t = time.perf_counter()
+        rows = [step(p) for p in points]
+        total = time.perf_counter() - t
+        ms = np.median([r["measure_ms"] for r in rows if r.get("measure_ms") is not None])
+        print(f"{name} ({len(points)} steps, 10,000 faces): {len(points) / total:.1f} steps/s, "
+              f"measure median {ms:.2f} ms")
 
 
 if __name__ == "__main__":

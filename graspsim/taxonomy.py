@@ -26,6 +26,8 @@ More types: :func:`register_grasp_type` (see docs/objects.md).
 
 from __future__ import annotations
 
+import weakref
+
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -169,7 +171,16 @@ def cast_ray(mesh: trimesh.Trimesh, origin: np.ndarray, direction: np.ndarray) -
     one facing the ray most (most negative normal . direction), then the lowest
     index, is returned.
     """
-    tri = mesh.triangles
+    cent, radius, tri_all = _ray_index(mesh)
+    # only faces whose bounding ball meets the ray's line can be hit
+    w = cent - origin
+    dn = direction / np.linalg.norm(direction)
+    along = w @ dn
+    perp2 = np.einsum("ij,ij->i", w, w) - along * along
+    near = np.flatnonzero((perp2 <= (radius * (1 + 1e-9) + 1e-12) ** 2) & (along > -radius))
+    if near.size == 0:
+        return None
+    tri = tri_all[near]
     e1 = tri[:, 1] - tri[:, 0]
     e2 = tri[:, 2] - tri[:, 0]
     pvec = np.cross(direction, e2)
@@ -188,11 +199,30 @@ def cast_ray(mesh: trimesh.Trimesh, origin: np.ndarray, direction: np.ndarray) -
         return None
     faces = np.flatnonzero(hit)
     t_hit = t[faces]
+    t = dict(zip(near[faces].tolist(), t_hit.tolist()))
+    faces = near[faces]
     t_min = t_hit.min()
     tied = faces[t_hit <= t_min + 1e-9 * max(t_min, 1e-300) + 1e-15]
     facing = mesh.face_normals[tied] @ direction
     best = tied[np.lexsort((tied, facing))[0]]
-    return int(best), float(t[best])
+    return int(best), float(t[int(best)])
+
+
+_RAY_INDEX: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _ray_index(mesh: trimesh.Trimesh):
+    """Face centroids, the largest face radius and the triangles of a mesh, cached
+    per mesh and rebuilt when its content hash changes."""
+    key = hash(mesh)  # trimesh's content hash: cheap while the mesh is unchanged
+    entry = _RAY_INDEX.get(mesh)
+    if entry is None or entry[0] != key:
+        tri = np.asarray(mesh.triangles, dtype=float)
+        cent = tri.mean(axis=1)
+        radius = float(np.linalg.norm(tri - cent[:, None], axis=2).max())
+        entry = (key, cent, radius, tri)
+        _RAY_INDEX[mesh] = entry
+    return entry[1:]
 
 
 def sample_contacts(

@@ -122,7 +122,11 @@ def test_bad_inputs_are_rejected():
         sample_contacts(box, [0, 0, -0.1], np.eye(3), "pinch", depth=0.1, offsets=(0, 1))
 
 
-def test_register_a_new_grasp_type():
+def test_register_a_new_grasp_type(monkeypatch):
+    import graspsim.taxonomy as taxonomy
+
+    monkeypatch.setattr(taxonomy, "_REGISTRY", dict(taxonomy._REGISTRY))  # no leak into other tests
+
     def poke(radius, *, height=0.0):
         return [FingerRay(1, np.array([0.0, height, -radius - 0.01]), np.array([0.0, 0.0, 1.0]))]
 
