@@ -78,10 +78,57 @@ def store_cost(folder: Path, n: int = 3000) -> float:
         return 1e3 * (time.perf_counter() - t0) / n
 
 
+def _probe_python(n: int) -> float:
+    t = time.perf_counter()
+    acc = 0
+    for i in range(n):
+        acc += i * i
+    return time.perf_counter() - t
+
+
+def _probe_numpy(n: int) -> float:
+    import numpy as np
+
+    a, b = np.random.rand(30, 6), np.random.rand(6, 27)
+    t = time.perf_counter()
+    for _ in range(n // 100):
+        (a @ b).max(axis=0)
+        np.linalg.inv(a[:6])
+    return time.perf_counter() - t
+
+
+def _probe_highs(n: int) -> float:
+    from graspsim.measure.lp import INF, LinearProgram
+
+    lp = LinearProgram([1, 1], [[1, 2], [3, 1]], [-INF, -INF], [4, 6], [0, 0], [INF, INF], maximize=True)
+    t = time.perf_counter()
+    for i in range(n // 2000):
+        lp.set_row_bounds([0, 1], [-INF, -INF], [4 + i % 3, 6])
+        lp.solve()
+    return time.perf_counter() - t
+
+
+def scaling_probe() -> None:
+    """How well plain work scales from 1 to 2 processes on this machine (no graspsim sweep)."""
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("forkserver" if "forkserver" in multiprocessing.get_all_start_methods()
+                                      else "spawn")
+    n = 6_000_000
+    for name, fn in (("pure Python loop", _probe_python), ("small numpy products", _probe_numpy),
+                     ("HiGHS re-solves", _probe_highs)):
+        with ctx.Pool(1) as pool:
+            one = pool.map(fn, [n])[0]
+        with ctx.Pool(2) as pool:
+            two = max(pool.map(fn, [n, n]))
+        print(f"probe, {name}: 2 processes do {2 * one / two:.2f}x the work of one")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=3600, help="steps of the sweep (a square grid)")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--no-probe", action="store_true", help="skip the 1-vs-2-process scaling probe")
     args = ap.parse_args()
     from graspsim.scenario import parse_scenario
 
@@ -101,6 +148,8 @@ def main() -> None:
                     print(f"speed-up {w} workers / 1 worker: {r / rates[1][0]:.2f}x end to end, "
                           f"{st / rates[1][1]:.2f}x steady")
         print(f"store: {store_cost(Path(tmp) / 'store'):.3f} ms per row (append + commit)")
+    if not args.no_probe:
+        scaling_probe()
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
