@@ -18,6 +18,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--squeeze", type=float, default=1.0,
                         help="finger set points ask for squeeze x F_i at the IK pose (default 1)")
     parser.add_argument("--density", type=float, default=500.0, help="object density [kg/m^3] (default 500)")
+    parser.add_argument("--rrd", action=argparse.BooleanOptionalAction, default=True,
+                        help="record the checked grasps into OUT/validate.rrd (default on)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -27,7 +29,16 @@ def run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     settings = SimSettings(gravity=args.gravity, squeeze=args.squeeze, density=args.density)
-    summary = validate_scenario(scenario, args.out, settings, edges=args.edges, every=args.every, progress=True)
+    recorder = None
+    if args.rrd:
+        from pathlib import Path
+
+        from graspsim.record import Recorder
+
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+        recorder = Recorder(Path(args.out) / "validate.rrd", png=False)
+    summary = validate_scenario(scenario, args.out, settings, edges=args.edges, every=args.every,
+                                recorder=recorder, progress=True)
     print(f"{summary['force_closure_steps']} force-closure step(s) of {summary['steps']}: "
           f"0.9 M holds and 1.1 M slips in {summary['agree_0.9_1.1']}, median breaking push / M = "
           f"{summary['median_ratio']}")

@@ -5,7 +5,8 @@ point by point, runs :func:`graspsim.physics.check.check_grasp` on every converg
 step and writes ``DIR/validate.csv``, ``DIR/validate.png`` (M and the breaking push
 against the first sweep parameter) and ``DIR/validate.json`` (summary: the share of
 force-closure steps where 0.9 M holds and 1.1 M slips, the median ratio).
-Recording hook: pass ``recorder`` (an object with ``log_check(index, params, check)``);
+Recording: pass ``recorder`` (a ``graspsim.record.Recorder``: each checked grasp is logged
+with the posed hand, its map and fatal spot; or any object with ``log_check(index, params, row)``);
 none is called by default (see docs/physics.md).
 """
 
@@ -62,6 +63,19 @@ def summarise(rows: list[dict]) -> dict:
     }
 
 
+def _record(recorder, step, index, params, row, res, edges) -> None:
+    """Hand one checked grasp to a recorder: a ``graspsim.record.Recorder`` (``log_step``, the
+    posed arm and hand, the map, the fatal spot) or any object with ``log_check``."""
+    if hasattr(recorder, "log_step"):
+        state = {"ows": step.ows, "contacts": list(res.contacts), "edges": edges, "model": step.scene.model,
+                 "data": step.scene.data, "object_pose": step.object_pose,
+                 "forces": np.array([c.max_force for c in res.contacts]),
+                 "residuals": np.asarray(res.residuals, dtype=float)}
+        recorder.log_step(index, params, row, state)
+    else:
+        recorder.log_check(index, params, row)
+
+
 def validate_scenario(scenario, out, settings: SimSettings | None = None, *, edges: int = 32,
                       every: int = 1, recorder=None, progress: bool = False) -> dict:
     """Run the check on every ``every``-th step of ``scenario`` (a loaded robot scenario) into
@@ -73,6 +87,8 @@ def validate_scenario(scenario, out, settings: SimSettings | None = None, *, edg
     if kind != "robot":
         raise ScenarioError(f"{scenario.source or scenario.name}: validate needs a robot scenario ([robot], "
                             f"[palm] or [grasp] section); this one is a {kind!r} scenario")
+    if recorder is not None and hasattr(recorder, "begin"):
+        recorder.begin(scenario, step)
     s = settings or SimSettings()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -97,7 +113,7 @@ def validate_scenario(scenario, out, settings: SimSettings | None = None, *, edg
                     check = check_grasp(step.scene, res, fr[0], s, edges=edges)
                     row = check_row(check, res.forces)
                     if recorder is not None:
-                        recorder.log_check(i, params, check)
+                        _record(recorder, step, i, params, row, res, edges)
             except ScenarioError:
                 raise
             except Exception as exc:  # a step the hand cannot take is a flagged row, as in the sweep
@@ -110,6 +126,8 @@ def validate_scenario(scenario, out, settings: SimSettings | None = None, *, edg
                 print(f"step {i}: M = {row.get('measure')}, ratio = {row.get('ratio')}", flush=True)
     summary = summarise(rows)
     summary["scenario"] = scenario.name
+    if recorder is not None and hasattr(recorder, "end"):
+        summary["recorded"] = [str(f) for f in recorder.end()]
     (out / "validate.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     if names:
         plot_validation(rows, names[0], out / "validate.png", scenario.title or scenario.name)
