@@ -20,6 +20,7 @@ import numpy as np
 import trimesh
 
 from graspsim.errors import InvalidInputError, InvalidMeshError, OpenMeshWarning
+from graspsim.meshio import read_mesh
 
 #: metres per unit of each accepted length unit
 UNITS: dict[str, float] = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
@@ -32,21 +33,7 @@ ASSETS_DIR = Path(__file__).resolve().parent.parent / "assets" / "objects"
 
 
 def _read(source: str | os.PathLike) -> trimesh.Trimesh:
-    path = Path(source)
-    if not path.is_file():
-        raise InvalidMeshError(f"mesh file {str(path)!r} does not exist or is not a file")
-    if path.stat().st_size == 0:
-        raise InvalidMeshError(f"mesh file {str(path)!r} is empty")
-    try:
-        loaded = trimesh.load(str(path), force="mesh", process=False)
-    except Exception as exc:  # trimesh raises many types for unreadable files
-        raise InvalidMeshError(
-            f"cannot read mesh file {str(path)!r} ({type(exc).__name__}: {exc}); "
-            "accepted: a triangle mesh file trimesh reads (STL, OBJ, PLY, OFF, GLB, ...)"
-        ) from exc
-    if not isinstance(loaded, trimesh.Trimesh):
-        raise InvalidMeshError(f"mesh file {str(path)!r} holds no triangle mesh (got {type(loaded).__name__})")
-    return loaded
+    return read_mesh(source, process=False)  # repair below does the merging, knowingly
 
 
 def _factor(scale: float | None, unit: str | None) -> float:

@@ -15,7 +15,9 @@ for many ``d`` at once (all exact, no tolerance beyond floating point):
   ``gamma(d) >= lam . g(d)`` (a facet of the a-GWS);
 - an optimal basis stays optimal for every ``d`` whose basic solution is
   feasible, since only the right-hand side depends on ``d``: one LP certifies a
-  whole cone of directions with one matrix product.
+  whole cone of directions with one matrix product. For the same reason the last
+  optimal basis is a dual-feasible start for the next ``d``: exact re-solves run
+  as a few dual simplex pivots in numpy (HiGHS for the first LP and as fallback).
 """
 
 from __future__ import annotations

@@ -8,7 +8,6 @@ continuous surface, exactly); ``points="centroid"`` one at each face centroid.
 
 from __future__ import annotations
 
-import os
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -280,6 +279,3 @@ def _check_mode(points: str) -> None:
     if points not in POINT_MODES:
         raise InvalidInputError(f"points must be one of {list(POINT_MODES)}, got {points!r}")
 
-
-def is_path(obj) -> bool:
-    return isinstance(obj, (str, os.PathLike))
