@@ -90,6 +90,11 @@ class GaugeSolver:
         status, z, obj, *_ = lp.solve()
         if status != "optimal":
             raise SolverError(f"the interior-force LP ended {status}")
+        rows, cols = lp.basis()
+        if self._active is None and not cols.any() and rows.sum() == m + 1:
+            # its duals satisfy C^T lam = 0 with lam >= 0 on these rows: a dual-feasible
+            # start for the gauge LPs (checked by the dual simplex; HiGHS if it is not)
+            self._active = np.flatnonzero(rows)
         return float(z[m]), z[:m]
 
     # ------------------------------------------------------------ exact LP
