@@ -181,15 +181,22 @@ def test_bad_state_is_refused(tmp_path):
 
 
 # ----------------------------------------------------------------------------- robot
+def short_fig15(tmp_path: Path, start: float, stop: float, steps: int) -> Path:
+    """The Fig. 15 scenario (with its box mesh) in ``tmp_path``, the palm gap swept over fewer steps."""
+    shutil.copy(SCEN / "fig15_box.obj", tmp_path / "fig15_box.obj")
+    sweep = f'parameters = [{{ name = "gap", start = {start}, stop = {stop}, steps = {steps} }}]'
+    text = re.sub(r"(?m)^parameters = \[.*$", sweep, (SCEN / "fig15_finger_config.toml").read_text())
+    path = tmp_path / "fig15.toml"
+    path.write_text(text)
+    return path
+
+
 def test_robot_sweep_records_the_posed_arm_and_hand(tmp_path):
     rerun_cli()
     pytest.importorskip("mujoco")
-    shutil.copy(SCEN / "fig15_box.obj", tmp_path / "fig15_box.obj")
-    text = re.sub(r"(?m)^parameters = \[.*$", 'parameters = [{ name = "gap", start = 0.10, stop = 0.08, steps = 3 }]',
-                  (SCEN / "fig15_finger_config.toml").read_text())
-    (tmp_path / "fig15.toml").write_text(text)
+    scenario = short_fig15(tmp_path, 0.10, 0.08, 3)
     out = tmp_path / "run"
-    assert main(["run", str(tmp_path / "fig15.toml"), "--out", str(out), "--no-progress", "--no-plots"]) == 0
+    assert main(["run", str(scenario), "--out", str(out), "--no-progress", "--no-plots"]) == 0
     rrd = out / "run.rrd"
     assert verify(rrd).returncode == 0
     t = chunks(rrd)

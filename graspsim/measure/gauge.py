@@ -34,11 +34,9 @@ from graspsim.measure.tolerances import tol
 
 @dataclass
 class Solved:
-    """One exact gauge LP: value, internal force ``y = y'/t`` and facet ``lam``."""
+    """One exact gauge LP: its value and its optimal basis."""
 
     gamma: float
-    y: np.ndarray
-    lam: np.ndarray
     rows: np.ndarray  # nonbasic (active) row mask
     cols: np.ndarray  # nonbasic column mask
 
@@ -125,7 +123,7 @@ class GaugeSolver:
             self._ninf = np.full(R, -INF)
         else:
             self._lp.set_row_bounds(self._rows, self._ninf, -g)
-        status, z, obj, rdual, _ = self._lp.solve()
+        status, z, *_ = self._lp.solve()
         self.n_lps += 1
         if status == "infeasible" and not strict:
             return self._farkas(g)
@@ -133,10 +131,9 @@ class GaugeSolver:
             raise SolverError(f"gauge LP ended {status}: the grasp is not force closure")
         t = float(z[m])
         rows, cols = self._lp.basis()
-        lam = np.maximum(-rdual, 0.0)
         if not cols.any() and rows.sum() == m + 1:
             self._active = np.flatnonzero(rows)  # a warm start for the next direction
-        return Solved(gamma=t, y=z[:m] / t if t > 0 else z[:m], lam=lam, rows=rows, cols=cols)
+        return Solved(gamma=t, rows=rows, cols=cols)
 
     def _dual_simplex(self, h: np.ndarray, max_pivots: int = 60):
         """``min t  s.t.  M z <= h`` by the dual simplex from the last optimal basis.
@@ -165,11 +162,7 @@ class GaugeSolver:
                 R, m1 = M.shape
                 rows = np.zeros(R, dtype=bool)
                 rows[active] = True
-                lam = np.zeros(R)
-                lam[active] = np.maximum(mu, 0.0)
-                t = float(z[-1])
-                return Solved(gamma=t, y=z[:-1] / t if t > 0 else z[:-1], lam=lam, rows=rows,
-                              cols=np.zeros(m1, dtype=bool))
+                return Solved(gamma=float(z[-1]), rows=rows, cols=np.zeros(m1, dtype=bool))
             w = M[q] @ Binv
             pos = w > 1e-12 * np.abs(w).max()
             if not pos.any():

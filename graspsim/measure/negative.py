@@ -30,25 +30,21 @@ def effort_rows(model: ForceModel, negative: str) -> tuple[np.ndarray, np.ndarra
     raise InvalidInputError(f"negative must be one of {list(NEGATIVE_SETS)}, got {negative!r}")
 
 
-def helping_force(model: ForceModel, D: np.ndarray, negative: str = "w1",
-                  DT: np.ndarray | None = None) -> tuple[float, np.ndarray, np.ndarray, int]:
+def helping_force(model: ForceModel, DT: np.ndarray, negative: str = "w1") -> tuple[float, np.ndarray, np.ndarray, int]:
     """Least total helping force.
 
-    D : (K, dw) disturbance wrenches ``-z_k``. Returns ``(total, ks, rho, n_lps)``:
+    DT : (dw, K) disturbance wrenches ``-z_k`` as columns. Returns ``(total, ks, rho, n_lps)``:
     the optimum, the OWS points with nonzero ``rho`` and those ``rho`` [N].
-    ``DT``: ``D.T`` C-contiguous, if the caller has it (faster pricing).
     """
-    if DT is None:
-        DT = np.ascontiguousarray(D.T)
     dw, p = model.G.shape
-    K = D.shape[0]
+    K = DT.shape[1]
     E, e = effort_rows(model, negative)
     As = model.A[model.side]
     ns, ne = As.shape[0], E.shape[0]
     # initial columns: the extreme OWS points along +-axes and a few fixed directions
     rng = np.random.default_rng(0)
     dirs = np.vstack([np.eye(dw), -np.eye(dw), rng.normal(size=(4 * dw, dw))])
-    scale = np.abs(D).max(axis=0)
+    scale = np.abs(DT).max(axis=1)
     scale[scale == 0] = 1.0
     S = np.unique(np.argmax((dirs / scale) @ DT, axis=1))
     big = 1e3
@@ -64,7 +60,7 @@ def helping_force(model: ForceModel, D: np.ndarray, negative: str = "w1",
     rhi = np.concatenate([np.zeros(dw), np.zeros(ns), e])
     lp = LinearProgram(c, A, rlo, rhi, lo, hi)
     cols = list(S)
-    lp.add_cols(np.ones(len(S)), np.zeros(len(S)), np.full(len(S), INF), _rho_cols(D[S], nrow))
+    lp.add_cols(np.ones(len(S)), np.zeros(len(S)), np.full(len(S), INF), _rho_cols(DT[:, S], nrow))
     n_lps = 0
     in_set = np.zeros(K, dtype=bool)
     in_set[S] = True
@@ -79,7 +75,7 @@ def helping_force(model: ForceModel, D: np.ndarray, negative: str = "w1",
         new = np.flatnonzero(rc < -1e-12)
         if new.size:
             new = new[np.argsort(rc[new])[:_ADD_PER_ROUND]]
-            lp.add_cols(np.ones(len(new)), np.zeros(len(new)), np.full(len(new), INF), _rho_cols(D[new], nrow))
+            lp.add_cols(np.ones(len(new)), np.zeros(len(new)), np.full(len(new), INF), _rho_cols(DT[:, new], nrow))
             cols.extend(new.tolist())
             in_set[new] = True
             continue
@@ -100,7 +96,7 @@ def helping_force(model: ForceModel, D: np.ndarray, negative: str = "w1",
     return float(rho.sum()), ks[nz], rho[nz], n_lps
 
 
-def _rho_cols(Dk: np.ndarray, nrow: int) -> np.ndarray:
-    out = np.zeros((nrow, Dk.shape[0]))
-    out[: Dk.shape[1]] = Dk.T
+def _rho_cols(DTk: np.ndarray, nrow: int) -> np.ndarray:
+    out = np.zeros((nrow, DTk.shape[1]))
+    out[: DTk.shape[0]] = DTk
     return out

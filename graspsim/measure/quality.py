@@ -145,7 +145,6 @@ def grasp_quality(
         raise InvalidInputError(f"negative must be one of {list(NEGATIVE_SETS)}, got {negative!r}")
     t0 = time.perf_counter()
     model = prepare(ows, contacts, edges, surface_tol)
-    D = -ows.wrenches
     solver = GaugeSolver(model)
     zero = tol.zero * model.scale
     fc = False
@@ -161,7 +160,7 @@ def grasp_quality(
             time_s=time.perf_counter() - t0, n_lps=solver.n_lps + 1, negative=negative,
             extra={"fatal_index": k},
         )
-    total, ks, rho, n_lps = helping_force(model, D, negative, disturbances_t(ows))
+    total, ks, rho, n_lps = helping_force(model, disturbances_t(ows), negative)
     if total <= zero:
         total, ks, rho = 0.0, ks[:0], rho[:0]
     helping = tuple(
