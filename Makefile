@@ -1,4 +1,5 @@
 # Two entry points: `make demo` (the paper replay, headless) and `make test`.
+# `make demo` replaces its own earlier output in $(OUT) (graspsim paper --force).
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
@@ -6,7 +7,7 @@ OUT ?= out/paper
 
 .PHONY: venv demo test bench clean
 
-$(BIN)/graspsim: pyproject.toml
+$(BIN)/graspsim: pyproject.toml setup.py
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e ".[test]"
@@ -15,7 +16,7 @@ $(BIN)/graspsim: pyproject.toml
 venv: $(BIN)/graspsim
 
 demo: venv
-	MUJOCO_GL=egl $(BIN)/graspsim paper --out $(OUT)
+	MUJOCO_GL=egl $(BIN)/graspsim paper --out $(OUT) --force
 
 test: venv
 	MUJOCO_GL=egl $(BIN)/python -m pytest -q
@@ -24,4 +25,4 @@ bench: venv
 	$(BIN)/python benchmarks/bench_measure.py
 
 clean:
-	rm -rf $(VENV) out
+	rm -rf $(VENV) out replays

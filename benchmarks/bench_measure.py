@@ -1,11 +1,17 @@
-"""Speed of the measure core (issue: "The measure core: exact, fast, with evidence").
+"""Speed of the measure core against the arithmetic floor (issue: "Speed at the arithmetic floor").
 
-Run:  python benchmarks/bench_measure.py [--grasps 15] [--literal-points 1500]
+Run:  python benchmarks/bench_measure.py [--grasps 10] [--many 200] [--literal-points 1500] [--big]
 
-One core (BLAS threads pinned to 1), 10,000-face closed non-convex mesh (a torus),
-exact OWS (30,000 points). Prints medians in milliseconds and the ratio against the
-literal route (one HiGHS LP per OWS point), timed on a subset of points and scaled
-to all of them (said in the output).
+One core (BLAS threads pinned to 1). The **floor** of a mesh is one ``(N x 6) @ (6 x 27)``
+product plus its row max, N its OWS points: scoring every OWS point of a 3-finger 8-edge
+grasp once. It is timed in the same run, beside each row, so the ratios hold on a loaded
+machine too. Rows: M + fatal spot (force closure and not) on a 10k-face torus, a 20k-face
+sphere (the worst case: every direction nearly as weak) and the built-in lion (an organic
+10k-face shape); the first call on a mesh (box-hierarchy build); more fingers;
+``grasp_quality_many``; the literal route (one HiGHS LP per point, timed on a subset and
+scaled); the epsilon baselines (L1 and L-infinity) beside M with Spearman rank
+correlations; with ``--big`` the million-face meshes (each in a child process, for its
+own peak memory).
 """
 
 from __future__ import annotations
@@ -16,36 +22,48 @@ for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(var, "1")
 
 import argparse  # noqa: E402
+import multiprocessing as mp  # noqa: E402
+import resource  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
+import warnings  # noqa: E402
 
 import numpy as np  # noqa: E402
 import trimesh  # noqa: E402
 
 import graspsim as g  # noqa: E402
+from graspsim.measure.epsilon import epsilon_l1, epsilon_linf  # noqa: E402
 from graspsim.measure.forces import force_model  # noqa: E402
 from graspsim.measure.reference import rho_lps  # noqa: E402
 
 
-def torus_10k() -> trimesh.Trimesh:
-    return trimesh.creation.torus(0.06, 0.025, major_sections=100, minor_sections=50)
+def torus(major=100, minor=50) -> trimesh.Trimesh:
+    return trimesh.creation.torus(0.06, 0.025, major_sections=major, minor_sections=minor)
 
 
-def contacts_on(mesh, rng, n, mu=0.5, want_fc=True, edges=8, tries=5000):
-    origin = g.ObjectWrenchSpace.from_mesh(mesh).origin if not hasattr(mesh, "_o") else mesh._o
+def lion() -> trimesh.Trimesh:
+    from graspsim.objects import builtin_object
+
+    return builtin_object("lion", resolution="fine")
+
+
+def closure(ows, cs, edges=8) -> bool:
+    return g.grasp_quality(ows, cs, edges, surface_tol=float("inf")).force_closure
+
+
+def contacts_on(mesh, ows, rng, n, mu=0.5, want_fc=True, edges=8, tries=5000):
     for _ in range(tries):
         cs = []
         for _ in range(n):
             f = int(rng.integers(len(mesh.faces)))
             cs.append(g.Contact(mesh.triangles[f].mean(0), mesh.face_normals[f], mu, rng.uniform(0.5, 2.0)))
-        if g.is_force_closure(cs, origin, edges) == want_fc:
+        if closure(ows, cs, edges) == want_fc:
             return cs
     raise RuntimeError("no grasp of the wanted kind found")
 
 
 def median_ms(fn, reps):
-    times = []
-    out = None
+    times, out = [], None
     for _ in range(reps):
         t = time.perf_counter()
         out = fn()
@@ -53,28 +71,116 @@ def median_ms(fn, reps):
     return 1e3 * statistics.median(times), out
 
 
+def floor_ms(ows, reps=15) -> float:
+    """One (N x 6) @ (6 x 27) product plus its row max, N the OWS points."""
+    D = np.ascontiguousarray(-ows.wrenches)
+    Q = np.random.default_rng(1).normal(size=(27, D.shape[1]))
+    return median_ms(lambda: (D @ Q.T).max(axis=1), reps)[0]
+
+
+def row(label, ms, floor=None, extra=""):
+    """One table row; ``floor`` is a float [ms] or an OWS (then its floor is timed again right
+    after the workload and averaged with ``ms``'s neighbour: the load of a shared machine drifts)."""
+    if floor is not None and not isinstance(floor, float):
+        ows, before = floor
+        floor = 0.5 * (before + floor_ms(ows))
+    ratio = f"   {ms / floor:6.2f}x floor" if floor else ""
+    print(f"  {label:<52s} {ms:9.2f} ms{ratio}{('   ' + extra) if extra else ''}", flush=True)
+
+
+def medians(fns, reps=3):
+    return statistics.median(median_ms(f, reps)[0] for f in fns)
+
+
+def spearman(a, b) -> float:
+    from scipy.stats import spearmanr
+
+    return float(spearmanr(a, b).statistic)
+
+
+def m_rows(label, mesh, rng, grasps, nfc=True):
+    ows = g.ObjectWrenchSpace.from_mesh(mesh)
+    fc = [contacts_on(mesh, ows, rng, 3) for _ in range(grasps)]
+    for cs in fc[:2]:
+        g.grasp_quality(ows, cs)
+    fl = floor_ms(ows)
+    print(f"{label}: {len(mesh.faces)} faces, {len(ows)} OWS points; floor {fl:.2f} ms")
+    row("M + fatal spot, 3 fingers, 8 edges (force closure)", medians([lambda cs=cs: g.grasp_quality(ows, cs) for cs in fc]),
+        (ows, floor_ms(ows)))
+    out = {"ows": ows, "fc": fc, "floor": fl}
+    if nfc:
+        nf = [contacts_on(mesh, ows, rng, 3, want_fc=False) for _ in range(grasps)]
+        g.grasp_quality(ows, nf[0])
+        row("M + helping force (not force closure)", medians([lambda cs=cs: g.grasp_quality(ows, cs) for cs in nf]),
+            (ows, floor_ms(ows)))
+        out["nfc"] = nf
+    return out
+
+
+def first_call(mesh_fn, rng, reps=3):
+    """OWS build + first M (box hierarchy, caches) on a fresh object, vs later calls."""
+    firsts, builds, later = [], [], []
+    mesh = mesh_fn()
+    ows0 = g.ObjectWrenchSpace.from_mesh(mesh)
+    cs = contacts_on(mesh, ows0, rng, 3)
+    for _ in range(reps):
+        t = time.perf_counter()
+        ows = g.ObjectWrenchSpace.from_mesh(mesh)
+        t1 = time.perf_counter()
+        g.grasp_quality(ows, cs)
+        t2 = time.perf_counter()
+        builds.append(t1 - t)
+        firsts.append(t2 - t1)
+        later.append(median_ms(lambda: g.grasp_quality(ows, cs), 3)[0] / 1e3)
+    return 1e3 * statistics.median(builds), 1e3 * statistics.median(firsts), 1e3 * statistics.median(later), ows
+
+
+def big_case(kind: str, queue) -> None:
+    """One million-face mesh in its own process: OWS build, first M, M, map, peak RSS.
+
+    The peak RSS is read before the floor is timed (its (N x 27) product alone is 27 x 8 bytes
+    a point); the floor is timed on a tenth of the points and scaled (it is linear in N)."""
+    warnings.simplefilter("ignore")
+    rng = np.random.default_rng(5)
+    mesh = torus(1000, 500) if kind == "torus" else trimesh.creation.icosphere(subdivisions=8, radius=0.05)
+    t = time.perf_counter()
+    ows = g.ObjectWrenchSpace.from_mesh(mesh)
+    t_ows = time.perf_counter() - t
+    css = []
+    while len(css) < 3:
+        cs = []
+        for _ in range(3):
+            f = int(rng.integers(len(mesh.faces)))
+            cs.append(g.Contact(mesh.triangles[f].mean(0), mesh.face_normals[f], 0.5, 1.0))
+        if g.is_force_closure(ows, cs, 8):
+            css.append(cs)
+    t = time.perf_counter()
+    g.grasp_quality(ows, css[0])
+    t_first = time.perf_counter() - t
+    t_m = statistics.median(median_ms(lambda cs=cs: g.grasp_quality(ows, cs), 2)[0] for cs in css)
+    t = time.perf_counter()
+    g.resistibility(ows, css[0])
+    t_map = time.perf_counter() - t
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    D = np.ascontiguousarray(-ows.wrenches[: len(ows) // 10])
+    Q = np.random.default_rng(1).normal(size=(27, D.shape[1]))
+    fl = 10 * median_ms(lambda: (D @ Q.T).max(axis=1), 5)[0]
+    queue.put((len(mesh.faces), len(ows), fl, 1e3 * t_ows, 1e3 * t_first, t_m, 1e3 * t_map, rss))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--grasps", type=int, default=15, help="seeded grasps per case")
+    ap.add_argument("--grasps", type=int, default=10, help="seeded grasps per case")
+    ap.add_argument("--many", type=int, default=200, help="grasps scored by grasp_quality_many")
     ap.add_argument("--literal-points", type=int, default=1500, help="OWS points timed on the literal route")
+    ap.add_argument("--big", action="store_true", help="also the million-face meshes (minutes)")
     args = ap.parse_args()
     rng = np.random.default_rng(0)
-    mesh = torus_10k()
-    mesh._o = g.ObjectWrenchSpace.from_mesh(mesh).origin
-    print(f"mesh: torus, {len(mesh.faces)} faces, exact OWS")
+    warnings.simplefilter("ignore")  # open-mesh / deprecation notices are not what is timed
 
-    t_ows, ows = median_ms(lambda: g.ObjectWrenchSpace.from_mesh(mesh), 7)
-    print(f"build OWS ({len(ows)} points):                 median {t_ows:7.2f} ms   (limit 50)")
-
-    fc = [contacts_on(mesh, rng, 3) for _ in range(args.grasps)]
-    nfc = [contacts_on(mesh, rng, 3, want_fc=False) for _ in range(args.grasps)]
-    for cs in fc[:2] + nfc[:2]:  # warm the caches (k-d tree, HiGHS) outside the timings
-        g.grasp_quality(ows, cs)
-
-    t_m = [median_ms(lambda cs=cs: g.grasp_quality(ows, cs), 3)[0] for cs in fc]
-    lps = [g.grasp_quality(ows, cs).n_lps for cs in fc]
-    print(f"M + fatal spot, 3 fingers, 8 edges:          median {statistics.median(t_m):7.2f} ms   (limit 5)"
-          f"   LPs per grasp: median {statistics.median(lps):.0f}, max {max(lps)}")
+    tor = m_rows("torus", torus(), rng, args.grasps)
+    ows, fc, fl = tor["ows"], tor["fc"], tor["floor"]
+    t_m = medians([lambda cs=cs: g.grasp_quality(ows, cs) for cs in fc])
 
     # literal route on a subset, scaled to all points
     sub = rng.choice(len(ows), size=min(args.literal_points, len(ows)), replace=False)
@@ -85,20 +191,83 @@ def main() -> None:
         rho_lps(model, -ows.wrenches[sub])
         lit.append((time.perf_counter() - t) / len(sub) * len(ows) * 1e3)
     t_lit = statistics.median(lit)
-    ratio = t_lit / statistics.median(t_m)
-    print(f"literal route (one LP per point):            median {t_lit:9.0f} ms   (timed on {len(sub)} of "
-          f"{len(ows)} points, scaled)")
-    print(f"speed-up fast / literal:                     {ratio:9.0f} x   (limit >= 1000)")
+    row(f"literal route (one LP per point; {len(sub)} of {len(ows)}, scaled)", t_lit, fl,
+        f"fast is {t_lit / t_m:,.0f}x faster")
+    t_map = medians([lambda cs=cs: g.resistibility(ows, cs) for cs in fc[:3]], 1)
+    row("full resistibility map", t_map, fl)
+    t_b, t_first, t_later, _ = first_call(torus, rng)
+    row("OWS build", t_b, fl)
+    row("first M on a fresh OWS (box hierarchy + caches)", t_first, fl, f"{t_first / t_later:.1f}x a later M")
 
-    t_map = [median_ms(lambda cs=cs: g.resistibility(ows, cs), 1)[0] for cs in fc[: max(3, args.grasps // 3)]]
-    print(f"full resistibility map (30,000 corners):     median {statistics.median(t_map):7.2f} ms   (limit 100)")
+    # more fingers
+    for n, edges_list in ((4, (8, 32)), (6, (8, 16, 32)), (8, (8, 32))):
+        gr = [contacts_on(torus(), ows, rng, n, edges=max(edges_list)) for _ in range(max(3, args.grasps // 2))]
+        for s in edges_list:
+            f0 = floor_ms(ows)
+            row(f"M, {n} fingers, {s} edges (force closure)", medians([lambda cs=cs: g.grasp_quality(ows, cs, s) for cs in gr]),
+                (ows, f0))
 
-    t_h = [median_ms(lambda cs=cs: g.grasp_quality(ows, cs), 3)[0] for cs in nfc]
-    print(f"helping force (not force closure):           median {statistics.median(t_h):7.2f} ms   (limit 20)")
+    # many grasps on one object
+    mesh = torus()
+    mix = [contacts_on(mesh, ows, rng, 3, want_fc=bool(i % 2)) for i in range(args.many)]
+    g.grasp_quality_many(ows, mix[:4])
+    fl1 = floor_ms(ows)
+    t = time.perf_counter()
+    qs = g.grasp_quality_many(ows, mix)
+    per = (time.perf_counter() - t) / len(mix) * 1e3
+    t = time.perf_counter()
+    singles = [g.grasp_quality(ows, cs) for cs in mix]
+    per1 = (time.perf_counter() - t) / len(mix) * 1e3
+    fl2 = 0.5 * (fl1 + floor_ms(ows))
+    assert all(abs(a.value - b.value) <= 1e-9 * max(abs(a.value), 1e-12) for a, b in zip(qs, singles))
+    n_fc = sum(q.force_closure for q in qs)
+    row(f"grasp_quality_many, per grasp ({n_fc} FC / {len(qs) - n_fc} not)", per, fl2, f"{1e3 / per:,.0f} grasps/s")
+    row("same grasps, one grasp_quality call each", per1, fl2, f"{1e3 / per1:,.0f} grasps/s")
 
-    fc5 = [contacts_on(mesh, rng, 5, edges=16) for _ in range(args.grasps)]
-    t5 = [median_ms(lambda cs=cs: g.grasp_quality(ows, cs, 16), 3)[0] for cs in fc5]
-    print(f"M, 5 fingers, 16 edges:                      median {statistics.median(t5):7.2f} ms   (limit 20)")
+    # other shapes
+    sph = m_rows("sphere", trimesh.creation.icosphere(subdivisions=5, radius=0.05), rng, args.grasps)
+    t_b, t_first, t_later, _ = first_call(lambda: trimesh.creation.icosphere(subdivisions=5, radius=0.05), rng)
+    row("first M on a fresh OWS (box hierarchy + caches)", t_first, sph["floor"], f"{t_first / t_later:.1f}x a later M")
+    m_rows("lion (built-in, organic)", lion(), rng, args.grasps)
+
+    # the epsilon baselines beside M
+    print(f"baselines on the torus, {args.grasps} force-closure grasps per finger count (8 edges, mu 0.5):")
+    print("  L1 = epsilon_l1 (GraspIt!/Dex-Net: unit normal forces, torques / max radius);"
+          " Linf = epsilon_linf (eq. 5 ball of H<=, no Minkowski enumeration)")
+    for n in (3, 4, 5, 6):
+        gr = [contacts_on(mesh, ows, rng, n) for _ in range(args.grasps)]
+        M = [g.grasp_quality(ows, cs).value for cs in gr]
+        tm = medians([lambda cs=cs: g.grasp_quality(ows, cs) for cs in gr], 1)
+        l1 = [epsilon_l1(ows, cs) for cs in gr]
+        li = [epsilon_linf(ows, cs) for cs in gr]
+        t1 = statistics.median(1e3 * e.time_s for e in l1)
+        ti = statistics.median(1e3 * e.time_s for e in li)
+        line = (f"  {n} fingers: M {tm:7.2f} ms, L1 {t1:7.2f} ms ({t1 / tm:5.1f}x M), Linf {ti:8.1f} ms "
+                f"({ti / tm:6.1f}x M); Spearman(M, L1) {spearman(M, [e.value for e in l1]):5.2f}, "
+                f"Spearman(M, Linf) {spearman(M, [e.value for e in li]):5.2f}")
+        if n == 3:
+            te = medians([lambda cs=cs: g.inscribed_ball(ows, cs) for cs in gr[:3]], 1)
+            line += f"; enumerated Linf (inscribed_ball) {te:.0f} ms"
+        print(line)
+        print("     M [N]:   " + " ".join(f"{v:.4f}" for v in M))
+        print("     L1:      " + " ".join(f"{e.value:.4f}" for e in l1))
+        print("     Linf:    " + " ".join(f"{e.value:.4f}" for e in li))
+
+    if args.big:
+        ctx = mp.get_context("spawn")
+        for kind in ("torus", "sphere"):
+            q = ctx.Queue()
+            p = ctx.Process(target=big_case, args=(kind, q))
+            p.start()
+            faces, K, bfl, t_ows, t_first, t_m, t_map, rss = q.get()
+            p.join()
+            print(f"{kind}: {faces} faces, {K} OWS points; floor {bfl:.1f} ms (timed on a tenth, scaled)")
+            row("OWS build", t_ows, bfl)
+            row("first M (disturbance columns, box hierarchy, M)", t_first, bfl)
+            row("OWS build + first M", t_ows + t_first, bfl)
+            row("M + fatal spot (force closure, median of 3 grasps)", t_m, bfl)
+            row("full resistibility map", t_map, bfl)
+            print(f"  peak RSS of the whole process (mesh, OWS, caches, map): {rss:.0f} MB")
 
 
 if __name__ == "__main__":

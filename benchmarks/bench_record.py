@@ -1,72 +1,86 @@
-"""Recording must not dominate a sweep: logging one step of a 10,000-face object vs computing it.
+"""What recording costs: the same command recorded and unrecorded (``--no-rrd``), timed in one run.
 
-compute = grasp_quality + resistibility map (what a recorded step needs); log = what
-``Recorder.log_step`` adds when handed both (colours, colour bar, legend, arrows,
-contacts, series). Both on the fine rook (10k faces), a force-closure pinch at the
-shaft sliding along a few positions; also the end of the recording (flush + PNG).
+Rows: ``graspsim run`` of the rook sweep (scenarios/paper3d_rook.toml: 41 steps, robot arm and
+hand, fine rook 10,000 faces) and ``graspsim validate`` of it (``--every 8``: 6 checked grasps,
+MuJoCo physics). Each command runs as a fresh process (what a user waits for: start-up,
+sweep, recording, plots), alternating unrecorded / recorded, ``--repeat`` times; the medians
+and their ratio are printed (the target is recorded <= 1.5 x unrecorded). The OWS cache is
+warmed first, so neither side builds the OWS. Then, in this process, where a recorded step's
+time goes (``Recorder.map_time_s`` / ``log_time_s``).
 
-    python benchmarks/bench_record.py [--steps 10]
+    python benchmarks/bench_record.py [--repeat 3] [--skip-validate]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+REPO = Path(__file__).resolve().parents[1]
+ROOK = REPO / "scenarios" / "paper3d_rook.toml"
 
-from graspsim import Contact, ObjectWrenchSpace, grasp_quality, resistibility
-from graspsim.objects import builtin_object
-from graspsim.record import Recorder
 
-#: the pinch of scenarios/grasp_rook.toml [m]
-POINTS = np.array([[0.013871594, 0.000492909, 0.043439919],
-                   [-0.013209239, 0.004457994, 0.043364663],
-                   [-0.012874013, -0.005030481, 0.043240027]])
+def timed(cmd: list[str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                   env=dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl")))
+    return time.perf_counter() - t0
+
+
+def compare(name: str, base: list[str], out: Path, repeat: int) -> None:
+    plain, rec = [], []
+    for k in range(repeat):
+        plain.append(timed(base + ["--out", str(out / f"plain{k}"), "--no-rrd"]))
+        rec.append(timed(base + ["--out", str(out / f"rec{k}")]))
+    p, r = statistics.median(plain), statistics.median(rec)
+    rrd = sorted(out.glob("rec0/*.rrd"))
+    size = rrd[0].stat().st_size / 1e6 if rrd else float("nan")
+    print(f"{name}: unrecorded {p:.2f} s, recorded {r:.2f} s, ratio {r / p:.2f} (target <= 1.5); "
+          f"medians of {repeat}: unrecorded {', '.join(f'{x:.2f}' for x in plain)}; recorded "
+          f"{', '.join(f'{x:.2f}' for x in rec)}; {rrd[0].name if rrd else '-'} {size:.2f} MB")
+
+
+def breakdown(out: Path) -> None:
+    """One recorded rook sweep in this process: sweep time and the recorder's own accounts."""
+    from graspsim.record import Recorder
+    from graspsim.scenario import load_scenario
+    from graspsim.sweep import run_sweep
+
+    sc = load_scenario(ROOK)
+    t0 = time.perf_counter()
+    plain = run_sweep(sc, out / "in_plain", force=True, progress=False, plots=False)
+    t1 = time.perf_counter()
+    rec = Recorder(out / "in_rec" / "run.rrd", png=out / "in_rec" / "map.png")
+    run_sweep(sc, out / "in_rec", force=True, progress=False, plots=False, recorder=rec)
+    t2 = time.perf_counter()
+    n = max(rec.steps, 1)
+    print(f"in-process rook sweep, {plain.steps} steps: unrecorded {t1 - t0:.2f} s; recorded {t2 - t1:.2f} s = "
+          f"map {rec.map_time_s:.2f} s ({1e3 * rec.map_time_s / n:.1f} ms/step) + logging {rec.log_time_s:.2f} s "
+          f"({1e3 * rec.log_time_s / n:.1f} ms/step) + end (flush, PNG) {rec.end_time_s:.2f} s + the sweep")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=10)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--skip-validate", action="store_true")
     args = ap.parse_args()
-    mesh = builtin_object("rook", "fine")
-    ows = ObjectWrenchSpace.from_mesh(mesh)
-    print(f"object: rook fine, {len(mesh.faces)} faces, {len(ows.vertices)} vertices, {len(ows)} OWS points")
-    compute, log = [], []
+    exe = [sys.executable, "-m", "graspsim"]
+    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at start")
     with tempfile.TemporaryDirectory() as tmp:
-        rec = Recorder(Path(tmp) / "bench.rrd")
-        rec.begin(None)
-        for k in range(args.steps):
-            dz = 0.002 * k
-            contacts = []
-            for p in POINTS + [0.0, 0.0, dz]:
-                _, foot, n, _ = ows.closest(p)
-                contacts.append(Contact(foot, n, 0.3, 1.0))
-            t0 = time.perf_counter()
-            q = grasp_quality(ows, contacts, edges=8, surface_tol=float("inf"))
-            r = resistibility(ows, contacts, edges=8, surface_tol=float("inf"))
-            t1 = time.perf_counter()
-            rec.log_step(k, {"dz": dz}, {"measure": q.value},
-                         {"ows": ows, "contacts": contacts, "quality": q, "resistibility": r})
-            t2 = time.perf_counter()
-            compute.append(t1 - t0)
-            log.append(t2 - t1)
-            print(f"step {k}: M = {q.value:+.4g} N ({'fc' if q.force_closure else 'not fc'}), "
-                  f"compute {1e3 * (t1 - t0):.1f} ms (measure {1e3 * q.time_s:.1f}, map {1e3 * r.time_s:.1f}), "
-                  f"log {1e3 * (t2 - t1):.2f} ms")
-        t3 = time.perf_counter()
-        rec.end()
-        t_end = time.perf_counter() - t3
-        size = (Path(tmp) / "bench.rrd").stat().st_size
-    # the first step also logs the static mesh: report it apart
-    c, lg = statistics.median(compute), statistics.median(log[1:] or log)
-    print(f"median compute per step: {1e3 * c:.1f} ms")
-    print(f"median log per step:     {1e3 * lg:.2f} ms  (first step, with the static mesh: {1e3 * log[0]:.2f} ms)")
-    print(f"log / compute:           {lg / c:.3f}  (target <= 1)")
-    print(f"end (flush + PNG):       {1e3 * t_end:.0f} ms once per run; file {size / 1e6:.2f} MB for {args.steps} steps")
+        out = Path(tmp)
+        timed(exe + ["run", str(ROOK), "--out", str(out / "warm"), "--no-rrd", "--no-progress"])  # OWS cache
+        compare("graspsim run paper3d_rook", exe + ["run", str(ROOK), "--no-progress"], out / "run", args.repeat)
+        if not args.skip_validate:
+            compare("graspsim validate paper3d_rook --every 8", exe + ["validate", str(ROOK), "--every", "8"],
+                    out / "validate", args.repeat)
+        breakdown(out)
+    print(f"load average {os.getloadavg()[0]:.2f} at the end")
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@ from graspsim.measure import (
     Quality,
     Resistibility,
     grasp_quality,
+    grasp_quality_many,
     gws_volume,
     inscribed_ball,
     is_force_closure,
@@ -23,6 +24,6 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Contact", "FatalSpot", "GraspsimError", "GraspsimWarning", "HelpingForce", "ObjectWrenchSpace",
-    "Quality", "Resistibility", "__version__", "grasp_quality", "gws_volume", "inscribed_ball",
+    "Quality", "Resistibility", "__version__", "grasp_quality", "grasp_quality_many", "gws_volume", "inscribed_ball",
     "is_force_closure", "reference_quality", "resistibility",
 ]

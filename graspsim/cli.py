@@ -10,8 +10,9 @@ import argparse
 import importlib
 import pkgutil
 import sys
+import warnings
 
-from graspsim.errors import GraspsimError
+from graspsim.errors import GraspsimError, GraspsimWarning
 
 
 def _command_modules():
@@ -19,7 +20,9 @@ def _command_modules():
 
     for info in sorted(pkgutil.iter_modules(pkg.__path__), key=lambda i: i.name):
         if not info.name.startswith("_"):
-            yield importlib.import_module(f"graspsim.commands.{info.name}")
+            mod = importlib.import_module(f"graspsim.commands.{info.name}")
+            if hasattr(mod, "NAME"):  # helper modules (e.g. streaming) are no commands
+                yield mod
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -38,6 +41,15 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    shown = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, GraspsimWarning):  # documented warnings: one line, like errors
+            print(f"graspsim {args.command}: warning: {message}", file=sys.stderr)
+        else:
+            shown(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
     try:
         return int(args._run(args) or 0)
     except GraspsimError as exc:
@@ -46,6 +58,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"graspsim {args.command}: interrupted", file=sys.stderr)
         return 130
+    finally:
+        warnings.showwarning = shown
 
 
 if __name__ == "__main__":

@@ -29,8 +29,58 @@ def read_mesh(source: str | os.PathLike, *, process: bool = True):
             "accepted: a triangle mesh file trimesh reads (STL, OBJ, PLY, OFF, GLB, ...)"
         ) from exc
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
-        raise InvalidMeshError(f"mesh file {str(path)!r} holds no triangle mesh (got {type(loaded).__name__})")
+        what = ("no triangles" if isinstance(loaded, trimesh.Trimesh)
+                else f"no triangle mesh (got {type(loaded).__name__})")
+        raise InvalidMeshError(
+            f"mesh file {str(path)!r} holds {what}; accepted: a triangle mesh file trimesh reads (STL, OBJ, PLY, ...)"
+        )
+    if process:
+        loaded = oriented(loaded, f"mesh file {str(path)!r}", stacklevel=3)
     return loaded
+
+
+def oriented(mesh, label: str = "mesh", stacklevel: int = 2, warn: bool = True):
+    """``mesh``, or a repaired copy of it, whose closed surface is wound consistently and outward.
+
+    A closed mesh (every edge shared by two faces) with faces wound against their neighbours,
+    or with whole bodies wound inward among others, gets those faces flipped with a
+    :class:`~graspsim.errors.WindingRepairedWarning`; one wound inward as a whole is inverted
+    silently. Open meshes are returned as they are (their outside is not defined).
+    warn : False repairs silently (for a caller that asked for the repair).
+    """
+    import warnings
+
+    import numpy as np
+
+    from graspsim.errors import WindingRepairedWarning
+    from graspsim.measure.winding import orient_outward
+
+    if len(mesh.faces) == 0 or not mesh.is_watertight:
+        return mesh
+    v = np.asarray(mesh.vertices, dtype=float)
+    f = np.asarray(mesh.faces, dtype=np.int64)
+    res = orient_outward(v, f)
+    faces = res.faces
+    if not res.flipped.any() or res.flipped.all():
+        tri = v[faces]
+        volume = float(np.einsum("ij,ij->", tri[:, 0], np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])))
+        if volume >= 0:
+            return mesh if not res.flipped.any() else make_trimesh(v, faces)
+        return make_trimesh(v, faces[:, ::-1])  # inward as a whole: inverted, silently
+    if not warn:
+        return make_trimesh(v, faces)
+    parts = []
+    if res.inconsistent:
+        parts.append(f"{res.inconsistent} of {len(f)} faces were wound against their neighbours")
+    if res.inverted_bodies:
+        parts.append(f"{res.inverted_bodies} of {res.bodies} bodies were wound inward")
+    warnings.warn(
+        f"{label} is closed but {' and '.join(parts)}: flipped {int(res.flipped.sum())} face(s) "
+        "(consistent, outward winding; a given mesh object is not modified)",
+        WindingRepairedWarning,
+        stacklevel=stacklevel + 1,
+    )
+    return make_trimesh(v, faces)
 
 
 def as_trimesh(mesh):
@@ -44,3 +94,17 @@ def as_trimesh(mesh):
     raise InvalidMeshError(
         f"mesh must be a trimesh.Trimesh or a path to a mesh file, got {type(mesh).__name__}"
     )
+
+
+def make_trimesh(vertices, faces):
+    """A ``trimesh.Trimesh`` of exactly these vertices and faces (no processing)."""
+    import trimesh
+
+    return trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
+
+
+def merged_copy(mesh):
+    """A copy of ``mesh`` with identical vertices merged (an STL 'triangle soup' becomes connected)."""
+    out = mesh.copy()
+    out.merge_vertices()
+    return out

@@ -68,6 +68,10 @@ def half_c(width: float = 0.06, height: float = 0.08, thickness: float = 0.02) -
     return np.array([[0, h / 2], [t, h / 2], [t, h - t], [w, h - t], [w, h], [0, h]], dtype=float)
 
 
+#: the most sides of a regular polygon (a finer one is a circle for any purpose here)
+MAX_SIDES = 100_000
+
+
 def rectangle(width: float = 0.1, height: float = 0.05) -> np.ndarray:
     """Axis-aligned rectangle centred on (0, 0). Returns (4, 2) float, metres, counter-clockwise."""
     w, h = _positive("width", width) / 2, _positive("height", height) / 2
@@ -79,8 +83,8 @@ def regular_polygon(sides: int = 6, radius: float = 0.05) -> np.ndarray:
 
     sides : int >= 3; radius : circumradius [m]. Returns (sides, 2) float, metres, counter-clockwise.
     """
-    if isinstance(sides, bool) or not isinstance(sides, int) or sides < 3:
-        raise InvalidPolygonError(f"shape parameter 'sides' must be an integer >= 3, got {sides!r}")
+    if isinstance(sides, bool) or not isinstance(sides, int) or not 3 <= sides <= MAX_SIDES:
+        raise InvalidPolygonError(f"shape parameter 'sides' must be an integer from 3 to {MAX_SIDES}, got {sides!r}")
     r = _positive("radius", radius)
     a = 2 * np.pi * np.arange(sides) / sides
     return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
@@ -108,6 +112,8 @@ def make_shape(name: str, params: Mapping[str, object] | None = None) -> np.ndar
     parameter (listing the accepted ones) or a bad value.
     """
     func = _lookup(name)
+    if params is not None and not isinstance(params, Mapping):
+        raise InvalidInputError(f"shape parameters must be a mapping of names to numbers, got {type(params).__name__}")
     params = dict(params or {})
     accepted = shape_parameters(name)
     unknown = sorted(set(params) - set(accepted))

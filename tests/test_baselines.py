@@ -18,7 +18,7 @@ def test_inscribed_ball_is_the_smallest_support_value_over_directions():
         if (s + 1) ** len(cs) > 1500:  # the qhull baseline is for small grasps
             continue
         ows = g.ObjectWrenchSpace.from_mesh(mesh)
-        if not g.is_force_closure(cs, ows.origin, s):
+        if not g.is_force_closure(ows, cs, s):
             assert g.inscribed_ball(ows, cs, s) == 0.0
             continue
         ball = g.inscribed_ball(ows, cs, s)

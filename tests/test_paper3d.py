@@ -8,14 +8,14 @@ import pytest
 
 from graspsim.scenario import load_scenario
 from graspsim.scenario.robot_sections import GraspSpec, PalmSpec
-from graspsim.sweep.experiments import EXPERIMENT_MODULES, load_experiments, replay
-from graspsim.sweep.paper3d import FIG13, FIG15, sweep_findings
+from graspsim.paper import EXPERIMENT_MODULES, load_experiments, replay
+from graspsim.paper.paper3d import FIG13, FIG15, sweep_findings
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
 
 def test_experiments_are_registered_after_the_planar_ones():
-    assert EXPERIMENT_MODULES.index("graspsim.sweep.paper3d") > EXPERIMENT_MODULES.index("graspsim.sweep.planar_paper")
+    assert EXPERIMENT_MODULES.index("graspsim.paper.paper3d") > EXPERIMENT_MODULES.index("graspsim.paper.planar")
     assert {"fig8", "fig13", "fig15"} <= set(load_experiments())
 
 

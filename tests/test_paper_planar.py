@@ -7,9 +7,12 @@ import pytest
 
 from graspsim.cli import main
 from graspsim.scenario import load_scenario
-from graspsim.sweep.experiments import SCENARIOS_DIR, load_experiments
-from graspsim.sweep.planar_paper import SCALES, zero_crossing
+from graspsim.paper import load_experiments
+from graspsim.paper.planar import SCALES, zero_crossing
+from graspsim.resources import scenarios_dir
 from graspsim.sweep.plots import read_csv
+
+SCENARIOS_DIR = scenarios_dir()
 
 TOL = 1e-9
 
@@ -17,7 +20,7 @@ TOL = 1e-9
 @pytest.fixture(scope="module")
 def replay(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper") / "out"
-    assert main(["paper", "--out", str(out), "--no-progress"]) == 0
+    assert main(["paper", "--out", str(out), "--no-progress", "--no-rrd"]) == 0  # recordings: test_paper_replay.py
     return out
 
 

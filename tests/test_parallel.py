@@ -12,7 +12,7 @@ import pytest
 from graspsim.cache import use_cache
 from graspsim.cli import main
 from graspsim.parallel import make_executor, make_jobs, run_sweeps, scenario_hash
-from graspsim.parallel.work import chunk_size, chunked, pending_tasks
+from graspsim.parallel.work import Task, chunk_size, chunked, pending_tasks
 from graspsim.scenario import load_scenario
 from graspsim.store import FILENAME, ResultStore
 from graspsim.sweep.step import make_step
@@ -92,6 +92,9 @@ def test_one_and_two_workers_store_the_rows_of_a_plain_loop(tmp_path, scenarios)
 def test_work_splitting():
     assert chunk_size(10, 2) == 1 and chunk_size(10_000, 2) == 16 and chunk_size(320, 2) == 16
     assert [len(c) for c in chunked(range(7), 3)] == [3, 3, 1]
+    chains = [Task("h", s, s + 4) for s in range(0, 20, 4)]
+    assert [len(c) for c in chunked(chains, 3)] == [1, 1, 1, 1, 1]  # whole chains, at least one per chunk
+    assert [len(c) for c in chunked(chains, 8)] == [2, 2, 1]
 
 
 def test_jobs_dedupe_and_skip_finished(scenarios):
@@ -99,8 +102,9 @@ def test_jobs_dedupe_and_skip_finished(scenarios):
     assert [j.info.name for j in jobs] == ["a", "b"]
     assert jobs[0].info.columns[0] == "measure" and jobs[0].info.parameters == ("s1", "s2")
     tasks = list(pending_tasks(jobs, {jobs[0].hash: set(range(38))}))
-    assert [t.step for t in tasks] == [38, 39, *range(12)]
-    assert tasks[0].params == dict(list(scenarios[0].sweep.points())[38])
+    assert [t.start for t in tasks] == [38, 39, *range(12)]
+    assert all(t.stop == t.start + 1 and t.emit is None for t in tasks)  # stateless steps: chains of one
+    assert scenarios[0].sweep.point(38) == dict(list(scenarios[0].sweep.points())[38])
 
 
 def test_scenario_hash_follows_file_and_mesh_bytes(tmp_path):
@@ -166,7 +170,7 @@ def test_killed_mid_sweep_then_resumed_has_every_row_once(tmp_path):
         steps = [r.step for r in st.rows()]
         runs = st.runs()
     assert sorted(steps) == list(range(400))  # none lost, none doubled
-    assert runs[0]["status"] == "running" and runs[1]["status"] == "complete"  # the killed run never ended
+    assert runs[0]["status"] == "killed" and runs[1]["status"] == "complete"  # found running by the resume
     got = stored(out, sc)
     ref = reference(sc)
     assert all(got[i] == ref[i] for i in range(0, 400, 5))

@@ -29,7 +29,8 @@ def _contacts():
             Contact([0.1, 0.07, 0.05], [1, 0, 0], MU, 1.0)]
 
 
-SETTINGS = SimSettings(kp=2000.0, kv=20.0, density=200.0)
+# the servo point fingers of docs/physics.md
+SETTINGS = SimSettings(controller="servo", kp=2000.0, kv=20.0, density=200.0)
 
 
 @pytest.fixture(scope="module")

@@ -129,7 +129,7 @@ def test_property4_positive_exactly_when_force_closure_by_an_independent_test():
     for name, mesh, cs, s in grasp_cases(80, seed=13):
         ows = g.ObjectWrenchSpace.from_mesh(mesh)
         q = g.grasp_quality(ows, cs, s)
-        fc = g.is_force_closure(cs, ows.origin, s)
+        fc = g.is_force_closure(ows, cs, s)
         assert (q.value > 0) == fc == q.force_closure
         seen.add(fc)
     assert seen == {True, False}
@@ -207,7 +207,7 @@ def test_centroid_converges_to_exact_under_subdivision():
     cs = None
     while True:
         cs = random_contacts(mesh, rng, 3, mu=(0.5, 0.8))
-        if g.is_force_closure(cs, np.zeros(3)):
+        if g.is_force_closure(g.ObjectWrenchSpace.from_mesh(mesh), cs):
             break
     exact = g.grasp_quality(g.ObjectWrenchSpace.from_mesh(mesh), cs).value
     gaps = []
@@ -293,7 +293,7 @@ def test_frictionless_contacts():
           g.Contact([0.0, 0.03], [-1, 0], 0.0, 1), g.Contact([0.04, 0.01], [1, 0], 0.0, 1)]
     q = g.grasp_quality(ows, cs)
     ref = g.reference_quality(ows, cs)
-    assert q.force_closure == ref.force_closure == g.is_force_closure(cs, ows.origin)
+    assert q.force_closure == ref.force_closure == g.is_force_closure(ows, cs)
     assert close(q.value, ref.value)
 
 

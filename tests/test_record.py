@@ -202,11 +202,14 @@ def test_robot_sweep_records_the_posed_arm_and_hand(tmp_path):
     t = chunks(rrd)
     robot = [e for e in t if e.startswith("/world/robot/")]
     assert "/world/robot/palm_body/palm_geom" in robot and len(robot) >= 20
-    assert all(t[e]["Transform3D:translation"] == 3 for e in robot)    # posed every step
+    # posed at every step where a geom moved, once where it did not (the arm's base): transforms hold
+    assert all(t[e]["Transform3D:translation"] in (1, 3) for e in robot)
+    assert t["/world/robot/palm_body/palm_geom"]["Transform3D:translation"] == 3
+    assert t["/world/robot/link0/geom_1"]["Transform3D:translation"] == 1
     assert all(t[e]["Mesh3D:vertex_positions"] == 1 for e in robot)    # meshes once
     assert not any(e.endswith("/object") for e in robot)               # the object is drawn with its map
     for i in (1, 2, 3):
         assert t[f"/plots/ik_residual/tip{i}"]["Scalars:scalars"] == 3
         assert t[f"/plots/force/F{i}"]["Scalars:scalars"] == 3
-    assert t["/world/object"]["Transform3D:translation"] == 3
+    assert t["/world/object"]["Transform3D:translation"] == 1   # the object stays put: logged once
     assert t["/world/object/mesh"]["Mesh3D:vertex_colors"] == 3

@@ -17,6 +17,7 @@ REPO = Path(__file__).resolve().parents[1]
 def spawned(monkeypatch):
     calls: list[list[Path]] = []
     monkeypatch.setattr(viewer, "spawn_viewer", lambda files: calls.append(list(files)))
+    monkeypatch.setattr(viewer, "check_display", lambda env=None: None)   # as if a display were there
     return calls
 
 

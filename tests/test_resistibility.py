@@ -11,7 +11,7 @@ from grasps import U_SHAPE, grasp_cases, random_contacts, random_polygon_contact
 def _fc_cases(count, seed):
     for name, mesh, cs, s in grasp_cases(count, seed):
         ows = g.ObjectWrenchSpace.from_mesh(mesh)
-        if g.is_force_closure(cs, ows.origin, s):
+        if g.is_force_closure(ows, cs, s):
             yield mesh, ows, cs, s
 
 
@@ -32,7 +32,7 @@ def test_map_on_a_large_mesh_matches_literal_lps_on_a_sample():
     rng = np.random.default_rng(4)
     while True:
         cs = random_contacts(mesh, rng, 3, mu=(0.5, 0.9))
-        if g.is_force_closure(cs, ows.origin):
+        if g.is_force_closure(ows, cs):
             break
     r = g.resistibility(ows, cs)
     sample = rng.choice(len(ows), 300, replace=False)
@@ -66,7 +66,7 @@ def test_planar_map_and_centroid_mode():
     ows = g.ObjectWrenchSpace.from_polygon(U_SHAPE)
     while True:
         cs = random_polygon_contacts(U_SHAPE, rng, 3)
-        if g.is_force_closure(cs, ows.origin):
+        if g.is_force_closure(ows, cs):
             break
     r = g.resistibility(ows, cs)
     assert r.vertex.shape == (len(U_SHAPE),) and np.isclose(r.minimum, g.grasp_quality(ows, cs).value)
@@ -99,7 +99,7 @@ def test_not_force_closure_maps_equal_the_literal_lps():
     n = 0
     for name, mesh, cs, s in grasp_cases(40, seed=41):
         ows = g.ObjectWrenchSpace.from_mesh(mesh)
-        if g.is_force_closure(cs, ows.origin, s):
+        if g.is_force_closure(ows, cs, s):
             continue
         r = g.resistibility(ows, cs, s)
         ref = rho_lps(force_model(cs, ows.origin, s), -ows.wrenches)

@@ -14,7 +14,6 @@ from graspsim.robot.model import (
 from graspsim.robot.pose import quat_to_matrix
 
 REPO_MODEL = Path(__file__).resolve().parents[1] / "models" / "arm_hand.xml"
-PACKAGED = Path(__file__).resolve().parents[1] / "graspsim" / "robot" / "data" / "arm_hand.xml"
 
 
 def home(model):
@@ -36,9 +35,10 @@ def test_loads_with_plain_mujoco_and_names():
     assert np.all(m.body_mass[1:] > 0) and np.all(m.body_inertia[1:] > 0)
 
 
-def test_default_path_and_packaged_copy_identical():
+def test_default_path_is_the_repository_model():
+    # one copy: models/ ships in the wheel as graspsim/data/models (tests/test_install.py)
     assert default_model_path() == REPO_MODEL.resolve()
-    assert PACKAGED.read_bytes() == REPO_MODEL.read_bytes()
+    assert not (REPO_MODEL.parents[1] / "graspsim" / "robot" / "data").exists()
 
 
 def test_hand_conventions_at_home():

@@ -50,7 +50,7 @@ def test_step_returns_contacts_with_eq10_forces(scene):
         want = R @ p + POS + f.tip_radius * (R @ n)
         assert np.linalg.norm(d.site_xpos[f.site] - want) < 1e-4
     assert res.penetration.depth < 1e-4
-    assert set(res.timings) == {"ik", "forces", "collision", "measure"}
+    assert set(res.timings) == {"touch", "ik", "forces", "collision", "measure"}
 
 
 def test_step_measure_matches_the_core(scene):

@@ -115,7 +115,7 @@ def test_interrupted_run_keeps_finished_rows(tmp_path):
 
 
 def test_registered_step_kinds_are_asked_first(tmp_path, monkeypatch):
-    monkeypatch.setattr(step_mod, "_FACTORIES", [])
+    monkeypatch.setattr(step_mod, "_FACTORIES", [f for f in step_mod._FACTORIES if f[0] == "measure"])
     register_step("fake", lambda sc: Stopping() if sc.palm is not None else None)
     assert registered_steps() == ("fake", "measure")
     sc = parse_scenario({"version": 1, "object": {"shape": "rectangle"}, "palm": {"position": [0.6, 0, 0.4], "approach": [1, 0, 0], "up": [0, 0, 1]},

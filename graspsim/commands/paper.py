@@ -1,4 +1,8 @@
-"""``graspsim paper --out DIR``: replay every experiment of the paper that exists so far into one folder."""
+"""``graspsim paper --out DIR``: replay every experiment of the paper into one folder (graspsim.paper).
+
+A finished replay in DIR is replaced only with ``--force``; a failed or interrupted one
+(paper.json ``status``) is replaced without it.
+"""
 
 from __future__ import annotations
 
@@ -15,10 +19,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--only", nargs="+", metavar="NAME", help="replay these experiments only (see --list)")
     parser.add_argument("--list", action="store_true", help="list the experiments and exit")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
+    parser.add_argument("--rrd", action=argparse.BooleanOptionalAction, default=True,
+                        help="also record each scenario run's run.rrd (rerun viewer) and map.png (default: on; "
+                             "--no-rrd skips them)")
 
 
 def run(args: argparse.Namespace) -> int:
-    from graspsim.sweep.experiments import load_experiments, replay
+    from graspsim.paper import load_experiments, replay
 
     if args.list:
         for name, exp in load_experiments().items():
@@ -29,7 +36,9 @@ def run(args: argparse.Namespace) -> int:
 
         raise InvalidInputError("--out DIR is required (the folder the figures go to); or use --list")
     t0 = time.perf_counter()
-    summary = replay(args.out, args.only, force=args.force, progress=not args.no_progress)
+    summary = replay(args.out, args.only, force=args.force, progress=not args.no_progress, record=args.rrd)
     print(f"{len(summary['experiments'])} experiment(s) in {time.perf_counter() - t0:.1f} s; "
           f"summary: {args.out}/paper.json")
+    if args.rrd:
+        print(f"recordings: {args.out}/runs/*/run.rrd (open them with `graspsim view {args.out}`)")
     return 0

@@ -1,8 +1,8 @@
 """``graspsim replay NAME``: re-run a paper experiment (or a scenario) with recordings and open the viewer.
 
 NAME is looked up, in order: a registered paper experiment (``graspsim paper --list``:
-fig7 ... and any added later); a scenario of the repository's ``scenarios/`` folder
-by file stem, or the one stem containing NAME, a paper one (``paper3d_*``, ``fig*``)
+fig7 ... and any added later); a built-in scenario (the repository's ``scenarios/``,
+shipped in the package, see graspsim.resources) by file stem, or the one stem containing NAME, a paper one (``paper3d_*``, ``fig*``)
 preferred (``rook`` -> ``paper3d_rook`` over ``grasp_rook``); an
 experiment whose name or title mentions NAME; a built-in object (dolphin, rook,
 boomerang, lion) with nothing of the above: a demo pinch on its fine mesh, finger 3
@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+
+from graspsim.commands import streaming
 
 NAME = "replay"
 HELP = "Re-run a paper experiment or scenario (fig8, rook, dolphin, ...) with recordings and open the viewer."
@@ -31,6 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-view", action="store_true", help="record only; do not start the viewer")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
     parser.add_argument("--list", action="store_true", help="list what can be replayed and exit")
+    streaming.add_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -47,10 +50,17 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidInputError("give a NAME to replay (see `graspsim replay --list`)")
     kind, what = resolve(args.name)
     out = Path(args.out) if args.out else Path("replays") / args.name
-    files = replay_into(kind, what, out, force=args.force, progress=not args.no_progress)
+    live = streaming.open_live(args)
+    if not args.no_view and live is None:
+        from graspsim.record import viewer
+
+        viewer.check_display()  # before the run, not after it
+    files = replay_into(kind, what, out, force=args.force, progress=not args.no_progress,
+                        stream=streaming.stream_url(live))
     for f in files:
         print(f"recording: {f}")
-    if not args.no_view:
+    streaming.finish(live)  # --serve: serve until Ctrl-C
+    if not args.no_view and live is None:  # a live stream already shows everything
         from graspsim.record import viewer
 
         viewer.spawn_viewer(files)
@@ -58,15 +68,15 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _experiments() -> dict:
-    from graspsim.sweep.experiments import load_experiments
+    from graspsim.paper import load_experiments
 
     return load_experiments()
 
 
 def _scenarios() -> dict[str, Path]:
-    from graspsim.sweep.experiments import SCENARIOS_DIR
+    from graspsim.resources import builtin_scenarios
 
-    return {p.stem: p for p in sorted(SCENARIOS_DIR.glob("*.toml"))}
+    return builtin_scenarios()
 
 
 def resolve(name: str) -> tuple[str, object]:
@@ -96,30 +106,28 @@ def resolve(name: str) -> tuple[str, object]:
         f"{', '.join(scen)}; objects {', '.join(BUILTIN_OBJECTS)}")
 
 
-def replay_into(kind: str, what, out: Path, *, force: bool = False, progress: bool = True) -> list[Path]:
-    """Run what :func:`resolve` found into ``out`` with recordings; returns the .rrd files written."""
+def replay_into(kind: str, what, out: Path, *, force: bool = False, progress: bool = True,
+                stream: str | None = None) -> list[Path]:
+    """Run what :func:`resolve` found into ``out`` with recordings; returns the .rrd files written.
+
+    stream : a rerun gRPC URL every recording also streams to live (graspsim.record.live)."""
+    from graspsim.paper import ExperimentContext
     from graspsim.record import Recorder
     from graspsim.scenario import load_scenario
     from graspsim.sweep import run_sweep
-    from graspsim.sweep.experiments import ExperimentContext
     from graspsim.sweep.output import prepare_out_dir
 
     out = prepare_out_dir(out, force, marker="replay.txt")
     (out / "replay.txt").write_text(f"graspsim replay: {kind} {getattr(what, 'name', what)}\n", encoding="utf-8")
 
+    def recorder(folder: Path):
+        return Recorder(folder / "run.rrd", png=folder / "map.png", stream=stream)
+
     def record(scenario, folder: Path):
-        return run_sweep(scenario, folder, force=True, progress=progress,
-                         recorder=Recorder(folder / "run.rrd", png=folder / "map.png"))
+        return run_sweep(scenario, folder, force=True, progress=progress, recorder=recorder(folder))
 
     if kind == "experiment":
-        class RecordingContext(ExperimentContext):
-            def run_scenario(self, file: str):
-                if file not in self._runs:
-                    sc = load_scenario(self.scenarios_dir / file)
-                    self._runs[file] = record(sc, self.out / "runs" / sc.name)
-                return self._runs[file]
-
-        result = what.run(RecordingContext(out=out, progress=progress))
+        result = what.run(ExperimentContext(out=out, progress=progress, make_recorder=recorder))
         for fig in result.figures:
             print(f"figure: {fig}")
     elif kind == "scenario":
@@ -138,7 +146,7 @@ def demo_scenario(name: str, steps: int = DEMO_STEPS) -> str:
     finger 3 starting on finger 2 and sliding along -y over 30 % of the object's depth."""
     import numpy as np
 
-    from graspsim.objects import ASSETS_DIR, builtin_object
+    from graspsim.objects import builtin_object, builtin_object_path
     from graspsim.taxonomy import sample_contacts
 
     mesh = builtin_object(name, "fine")
@@ -149,7 +157,7 @@ def demo_scenario(name: str, steps: int = DEMO_STEPS) -> str:
                               offsets=(0.0, 0.0, 0.0))
     p1, p2 = samples[0].point, samples[1].point
     travel = 0.3 * float(hi[1] - lo[1])
-    mesh_file = (ASSETS_DIR / f"{name}_fine.stl").resolve().as_posix()
+    mesh_file = builtin_object_path(name, "fine").resolve().as_posix()
     vec = lambda v: "[" + ", ".join(f"{x:.9g}" for x in v) + "]"
     return f"""# written by `graspsim replay {name}`: a demo pinch on the built-in {name}
 version = 1

@@ -17,10 +17,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from graspsim.store import ResultStore, export_csv, format_summary, summarize
+    from graspsim.store import ResultStore, export_csv, format_runs, format_summary, summarize
 
-    with ResultStore.open(args.dir, create=False) as store:
+    with ResultStore.open(args.dir, readonly=True) as store:  # reads a folder it cannot write, too
         print(format_summary(summarize(store)))
+        print(format_runs(store))
         if args.errors:
             names = {i.hash: i.name for i in store.scenarios()}
             for r in store.rows():

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from graspsim.commands import streaming
+
 NAME = "run"
 HELP = "Run a scenario file's sweep headless: results.csv, meta.json and PNG plots in --out."
 
@@ -18,6 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rrd", action=argparse.BooleanOptionalAction, default=True,
                         help="also record DIR/run.rrd for the rerun viewer and DIR/map.png (default: on; "
                              "see docs/recording.md)")
+    streaming.add_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -26,17 +29,21 @@ def run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     recorder = None
-    if args.rrd:
+    live = streaming.open_live(args)
+    if args.rrd or live is not None:
         from pathlib import Path
 
         from graspsim.record import Recorder
 
-        recorder = Recorder(Path(args.out) / "run.rrd", png=False if args.no_plots else Path(args.out) / "map.png")
+        recorder = Recorder(Path(args.out) / "run.rrd" if args.rrd else None,
+                            png=False if args.no_plots or not args.rrd else Path(args.out) / "map.png",
+                            stream=streaming.stream_url(live))
     result = run_sweep(scenario, args.out, force=args.force, progress=not args.no_progress,
                        plots=not args.no_plots, recorder=recorder)
     print(f"{result.steps} step(s) in {result.wall_time_s:.2f} s -> {result.csv}")
     for p in result.plots:
         print(f"plot: {p}")
-    if recorder is not None:
+    if recorder is not None and recorder.path is not None:
         print(f"recording: {recorder.path} (open it with `graspsim view {args.out}`)")
+    streaming.finish(live)
     return 0

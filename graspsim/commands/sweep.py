@@ -33,6 +33,8 @@ def run(args: argparse.Namespace) -> int:
     from graspsim.cache import default_cache_dir, use_cache
     from graspsim.errors import InvalidInputError
     from graspsim.parallel import make_executor, run_sweeps
+    from graspsim.parallel.signals import interrupt_kind
+    from graspsim.parallel.sweeps import SweepInterrupted
     from graspsim.scenario import load_scenario
 
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
@@ -41,10 +43,24 @@ def run(args: argparse.Namespace) -> int:
     if args.address and args.executor != "ray":
         raise InvalidInputError("--address belongs to --executor ray")
     cache_dir = None if args.no_cache else str(args.cache or default_cache_dir())
-    use_cache(cache_dir if cache_dir is not None else False)  # for the steps built here to validate
-    scenarios = [load_scenario(p) for p in args.scenarios]
-    executor = make_executor(args.executor, workers, args.address, cache_dir)
-    summary = run_sweeps(scenarios, args.out, executor=executor, progress=not args.no_progress,
-                         command=shlex.join(sys.argv))
+    writable = None
+    try:
+        if cache_dir is not None:  # for the steps built here to validate; an unwritable folder warns once here
+            writable = use_cache(cache_dir).check_writable()
+        else:
+            use_cache(False)
+        scenarios = [load_scenario(p) for p in args.scenarios]
+        executor = make_executor(args.executor, workers, args.address, cache_dir, writable)
+        try:
+            summary = run_sweeps(scenarios, args.out, executor=executor, progress=not args.no_progress,
+                                 command=shlex.join(sys.argv))
+        except SweepInterrupted as exc:
+            what, code = interrupt_kind(exc.cause)
+            print(exc.summary.format())
+            print(f"graspsim sweep: interrupted by {what}; the run is recorded as interrupted and the rows "
+                  "finished are stored: rerun the same command to resume", file=sys.stderr)
+            return code
+    finally:
+        use_cache(False)
     print(summary.format())
     return 0

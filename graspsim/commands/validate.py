@@ -4,22 +4,39 @@ from __future__ import annotations
 
 import argparse
 
+from graspsim.commands import streaming
+
 NAME = "validate"
 HELP = ("Simulate each step of a robot scenario in MuJoCo and find the breaking push at the fatal spot: "
         "validate.csv, validate.json, validate.png in --out (docs/physics.md).")
+DESCRIPTION = HELP + (
+    " The default hand is force-optimal (--controller force): torque motors driven, every 1 ms, "
+    "by the contact forces that balance the known disturbance inside the friction pyramids, F_i and the "
+    "joint-torque limits with the largest friction margin. It assumes the push is known to the controller "
+    "(point, direction, magnitude) and senses the object's pose and velocity and the contact points and "
+    "normals; while the grasp settles the fingers also hold a small damper from the object's measured "
+    "velocity (5 N s/m, 0.05 N m s/rad; off during the pushes). --controller servo is the naive position-servo hand; both runs the two side by side "
+    "(columns force_* and servo_*). A push holds under the strict test: the object's motion relative to "
+    "the palm from the settled state stays within 0.5 mm and 0.01 rad through ramp and hold. The push is "
+    "compared with M, or with the joint-torque bound where it binds (columns bound, reference).")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.description = DESCRIPTION
     parser.add_argument("scenario", help="robot scenario file (TOML with [robot]/[palm]/[grasp])")
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--edges", type=int, default=32, help="pyramid edges for M (default 32)")
     parser.add_argument("--every", type=int, default=1, help="check every N-th step only (default 1)")
     parser.add_argument("--gravity", action="store_true", help="simulate with gravity (default off)")
+    parser.add_argument("--controller", choices=("force", "servo", "both"), default="force",
+                        help="finger controller: force (force-optimal torque control, default), servo "
+                             "(position servos), both (side by side)")
     parser.add_argument("--squeeze", type=float, default=1.0,
-                        help="finger set points ask for squeeze x F_i at the IK pose (default 1)")
+                        help="servo hand: set points ask for squeeze x F_i at the IK pose (default 1)")
     parser.add_argument("--density", type=float, default=500.0, help="object density [kg/m^3] (default 500)")
     parser.add_argument("--rrd", action=argparse.BooleanOptionalAction, default=True,
                         help="record the checked grasps into OUT/validate.rrd (default on)")
+    streaming.add_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -28,18 +45,25 @@ def run(args: argparse.Namespace) -> int:
     from graspsim.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    settings = SimSettings(gravity=args.gravity, squeeze=args.squeeze, density=args.density)
+    controllers = ("force", "servo") if args.controller == "both" else (args.controller,)
+    settings = SimSettings(gravity=args.gravity, squeeze=args.squeeze, density=args.density,
+                           controller=controllers[0])
     recorder = None
-    if args.rrd:
+    live = streaming.open_live(args)
+    if args.rrd or live is not None:
         from pathlib import Path
 
         from graspsim.record import Recorder
 
         Path(args.out).mkdir(parents=True, exist_ok=True)
-        recorder = Recorder(Path(args.out) / "validate.rrd", png=False)
+        recorder = Recorder(Path(args.out) / "validate.rrd" if args.rrd else None, png=False,
+                            stream=streaming.stream_url(live))
     summary = validate_scenario(scenario, args.out, settings, edges=args.edges, every=args.every,
-                                recorder=recorder, progress=True)
-    print(f"{summary['force_closure_steps']} force-closure step(s) of {summary['steps']}: "
-          f"0.9 M holds and 1.1 M slips in {summary['agree_0.9_1.1']}, median breaking push / M = "
-          f"{summary['median_ratio']}")
+                                recorder=recorder, progress=True, controllers=controllers)
+    per = summary.get("controllers", {controllers[0]: summary})
+    for name, s in per.items():
+        print(f"{name} hand: {s['force_closure_steps']} force-closure step(s) of {s['steps']}: "
+              f"0.9 x reference holds and 1.1 x reference slips in {s['agree_0.9_1.1']} (strict hold test), "
+              f"median breaking push / reference = {s['median_ratio']}")
+    streaming.finish(live)
     return 0

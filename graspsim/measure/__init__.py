@@ -1,6 +1,7 @@
 """The pure measure core: arrays in, results out (no mujoco, no rerun)."""
 
 from graspsim.measure.baselines import gws_volume, inscribed_ball
+from graspsim.measure.batch import grasp_quality_many
 from graspsim.measure.closure import is_force_closure
 from graspsim.measure.contact import Contact
 from graspsim.measure.ows import ObjectWrenchSpace
@@ -10,5 +11,5 @@ from graspsim.measure.resistibility import Resistibility, resistibility
 
 __all__ = [
     "Contact", "FatalSpot", "HelpingForce", "ObjectWrenchSpace", "Quality", "Resistibility",
-    "grasp_quality", "gws_volume", "inscribed_ball", "is_force_closure", "reference_quality", "resistibility",
+    "grasp_quality", "grasp_quality_many", "gws_volume", "inscribed_ball", "is_force_closure", "reference_quality", "resistibility",
 ]

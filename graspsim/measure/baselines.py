@@ -10,38 +10,55 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from graspsim.errors import InvalidInputError
-from graspsim.measure.closure import is_force_closure
-from graspsim.measure.quality import prepare
+from graspsim.errors import InvalidInputError, InvalidTypeError
+from graspsim.measure.closure import force_closure_of
+from graspsim.measure.quality import contact_list, drop_negligible, force_scale, prepare, scaled_contacts
 from graspsim.measure.reference import minkowski_points
 
 
-def _scaled_points(ows, contacts, edges, torque_scale):
-    model = prepare(ows, contacts, edges, float("inf"))
+def _scaled_points(ows, contacts, edges, torque_scale, surface_tol):
+    """The Minkowski points of H<= with forces divided by ``s`` (a power of two), the model and ``s``."""
+    contacts = contact_list(contacts)
+    s = force_scale(contacts)
+    contacts = scaled_contacts(contacts, s)
+    model = prepare(ows, contacts, edges, surface_tol, scaled=True)  # every contact is checked
+    rest = drop_negligible(contacts, s)
+    if rest is not contacts:
+        model = prepare(ows, rest, edges, surface_tol, scaled=True, check=False)
     V = minkowski_points(model)
     if torque_scale is not None:
-        lam = float(torque_scale)
+        if isinstance(torque_scale, (bool, np.bool_, str, bytes)):
+            raise InvalidTypeError(f"torque_scale must be a positive length in metres, got {torque_scale!r}")
+        try:
+            lam = float(torque_scale)
+        except (TypeError, ValueError) as exc:
+            raise InvalidTypeError(f"torque_scale must be a positive length in metres, got {torque_scale!r}") from exc
         if not np.isfinite(lam) or lam <= 0:
             raise InvalidInputError(f"torque_scale must be a positive length in metres, got {torque_scale!r}")
         V = V.copy()
         V[:, model.dim :] /= lam
-    return V
+    return V, model, s
 
 
-def inscribed_ball(ows, contacts, edges: int = 8, torque_scale: float | None = None) -> float:
-    """Radius of the largest ball about 0 inside the bounded a-GWS (eq. 5); 0 when not force closure."""
-    contacts = list(contacts)
-    V = _scaled_points(ows, contacts, edges, torque_scale)
-    if not is_force_closure(contacts, ows.origin, edges):
+def inscribed_ball(ows, contacts, edges: int = 8, torque_scale: float | None = None, *,
+                   surface_tol: float | None = None) -> float:
+    """Radius of the largest ball about 0 inside the bounded a-GWS (eq. 5); 0 when not force closure.
+
+    surface_tol : as in :func:`~graspsim.grasp_quality` (the contacts are checked against the surface).
+    """
+    V, model, s = _scaled_points(ows, contacts, edges, torque_scale, surface_tol)
+    if not force_closure_of(model):
         return 0.0
     hull = ConvexHull(V)
-    return float(max(0.0, np.min(-hull.equations[:, -1])))
+    return float(max(0.0, np.min(-hull.equations[:, -1]))) * s
 
 
-def gws_volume(ows, contacts, edges: int = 8, torque_scale: float | None = None) -> float:
+def gws_volume(ows, contacts, edges: int = 8, torque_scale: float | None = None, *,
+               surface_tol: float | None = None) -> float:
     """Volume of the bounded a-GWS (units N^3 m^(dw-3) before torque scaling); 0 when flat."""
-    V = _scaled_points(ows, list(contacts), edges, torque_scale)
+    V, model, s = _scaled_points(ows, contacts, edges, torque_scale, surface_tol)
     try:
-        return float(ConvexHull(V).volume)
+        vol = float(ConvexHull(V).volume)
     except QhullError:
         return 0.0
+    return vol * s ** V.shape[1]

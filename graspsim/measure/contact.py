@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import decimal
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -11,16 +13,35 @@ from graspsim.errors import (
     InvalidForceError,
     InvalidFrictionError,
     InvalidNormalError,
+    InvalidTypeError,
     NonFiniteError,
 )
 from graspsim.measure.tolerances import tol
 
 
 def as_vector(value, name: str, dims: tuple[int, ...] = (2, 3)) -> np.ndarray:
-    """A finite float vector of one of the sizes ``dims``, or a clear error."""
+    """A finite float vector of one of the sizes ``dims``, or a clear error.
+
+    Only real numbers are accepted: strings, booleans, complex numbers and None are
+    refused (:class:`InvalidTypeError`) rather than converted.
+    """
+    sizes = " or ".join(str(d) for d in dims)
+    if value is None or isinstance(value, (str, bytes)):
+        raise InvalidTypeError(f"{name} must be a vector of {sizes} numbers, got {value!r}")
     try:
-        v = np.asarray(value, dtype=float)
+        raw = np.asarray(value)
     except (TypeError, ValueError) as exc:
+        raise InvalidTypeError(f"{name} must be a vector of {sizes} numbers, got {value!r}") from exc
+    if raw.dtype.kind == "O" and raw.ndim == 1:
+        if not all(_is_real(x) for x in raw):
+            raise InvalidTypeError(f"{name} must be a vector of {sizes} numbers, got {value!r}")
+    elif raw.dtype.kind not in "iuf":
+        raise InvalidTypeError(
+            f"{name} must be a vector of {sizes} real numbers, got {value!r} (dtype {raw.dtype})"
+        )
+    try:
+        v = np.asarray(raw, dtype=float)
+    except (TypeError, ValueError, OverflowError) as exc:
         raise NonFiniteError(f"{name} must be a vector of numbers, got {value!r}") from exc
     if v.ndim != 1 or v.shape[0] not in dims:
         sizes = " or ".join(str(d) for d in dims)
@@ -52,9 +73,14 @@ class Contact:
             raise InvalidNormalError(
                 f"contact normal has {n.shape[0]} components but the point has {p.shape[0]}"
             )
-        length = float(np.linalg.norm(n))
-        if length < tol.normal:
-            raise InvalidNormalError(f"contact normal {n.tolist()} is zero and cannot be made unit")
+        big = float(np.max(np.abs(n)))
+        length = float(np.linalg.norm(n / big)) * big if big > 0 else 0.0
+        if big == 0 or length < tol.normal:
+            raise InvalidNormalError(
+                f"contact normal {n.tolist()} is zero (or shorter than {tol.normal:g}) and cannot be made "
+                "unit; accepted: a nonzero outward normal, or Contact.on_surface(ows, point) to take the "
+                "surface's"
+            )
         mu = _number(self.friction, "friction")
         if mu < 0:
             raise InvalidFrictionError(f"friction must be >= 0, got {mu}")
@@ -62,13 +88,28 @@ class Contact:
         if force <= 0:
             raise InvalidForceError(f"max_force must be > 0 newtons, got {force}")
         p = p.copy()
-        n = n / length
+        n = (n / big) / float(np.linalg.norm(n / big))
         p.setflags(write=False)
         n.setflags(write=False)
         object.__setattr__(self, "point", p)
         object.__setattr__(self, "normal", n)
-        object.__setattr__(self, "friction", mu)
+        object.__setattr__(self, "friction", mu + 0.0)  # -0.0 becomes 0.0
         object.__setattr__(self, "max_force", force)
+
+    @classmethod
+    def on_surface(cls, ows, point, friction: float = 0.3, max_force: float = 1.0, *,
+                   surface_tol: float | None = None) -> "Contact":
+        """A contact at the surface point nearest ``point`` with the surface's outward normal there.
+
+        ows : the object's :class:`~graspsim.ObjectWrenchSpace`. The point is moved onto the
+        surface (it must lie within ``surface_tol`` metres of it, default 1e-4 of the object's
+        size, as in :func:`~graspsim.grasp_quality`; ``inf`` accepts any distance). On an edge or
+        a vertex the normal is that of the nearest face (the lowest index on ties), which is
+        what a scenario's ``[[contacts]]`` block without ``normal`` gets too.
+        """
+        from graspsim.measure.surface import surface_contact
+
+        return surface_contact(cls, ows, point, friction, max_force, surface_tol)
 
     @property
     def dim(self) -> int:
@@ -100,11 +141,23 @@ class Contact:
         )
 
 
+def _is_real(x) -> bool:
+    """A real number (int, float, numpy scalar, Fraction, 0-d array), not a bool or a string."""
+    if isinstance(x, (bool, np.bool_)):
+        return False
+    if isinstance(x, np.ndarray):
+        return x.ndim == 0 and x.dtype.kind in "iuf"
+    return isinstance(x, (numbers.Real, decimal.Decimal))
+
+
 def _number(value, name: str) -> float:
+    """A finite float from a real number; strings, booleans and complex numbers are refused."""
+    if not _is_real(value):
+        raise InvalidTypeError(f"{name} must be a real number, got {type(value).__name__} {value!r}")
     try:
         x = float(value)
-    except (TypeError, ValueError) as exc:
-        raise NonFiniteError(f"{name} must be a number, got {value!r}") from exc
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise NonFiniteError(f"{name} must be a finite number, got {value!r}") from exc
     if not math.isfinite(x):
         raise NonFiniteError(f"{name} must be finite, got {x}")
     return x

@@ -15,6 +15,7 @@ import numpy as np
 from graspsim.errors import InvalidMeshError, InvalidInputError
 from graspsim.measure.forces import ForceModel
 from graspsim.measure.lp import INF, LinearProgram
+from graspsim.measure.tree import WrenchTree
 
 NEGATIVE_SETS = ("w1", "full")
 _ADD_PER_ROUND = 64
@@ -30,23 +31,37 @@ def effort_rows(model: ForceModel, negative: str) -> tuple[np.ndarray, np.ndarra
     raise InvalidInputError(f"negative must be one of {list(NEGATIVE_SETS)}, got {negative!r}")
 
 
-def helping_force(model: ForceModel, DT: np.ndarray, negative: str = "w1") -> tuple[float, np.ndarray, np.ndarray, int]:
+def initial_columns(DT: np.ndarray) -> np.ndarray:
+    """The grasp-independent first columns: the extreme OWS points along +-axes and fixed directions."""
+    dw = DT.shape[0]
+    rng = np.random.default_rng(0)
+    dirs = np.vstack([np.eye(dw), -np.eye(dw), rng.normal(size=(4 * dw, dw))])
+    scale = np.abs(DT).max(axis=1)
+    scale[scale == 0] = 1.0
+    return np.unique(np.argmax((dirs / scale) @ DT, axis=1))
+
+
+def helping_force(model: ForceModel, DT: np.ndarray, negative: str = "w1",
+                  tree: WrenchTree | None = None) -> tuple[float, np.ndarray, np.ndarray, int]:
     """Least total helping force.
 
     DT : (dw, K) disturbance wrenches ``-z_k`` as columns. Returns ``(total, ks, rho, n_lps)``:
     the optimum, the OWS points with nonzero ``rho`` and those ``rho`` [N].
+    tree : the OWS's box hierarchy (over the columns of ``DT``), if any: its leaf boxes
+    price whole leaves at once (a leaf whose box has no reduced cost below the threshold
+    holds no point that has), and it keeps the first columns, which do not depend on the grasp.
     """
     dw, p = model.G.shape
     K = DT.shape[1]
     E, e = effort_rows(model, negative)
     As = model.A[model.side]
     ns, ne = As.shape[0], E.shape[0]
-    # initial columns: the extreme OWS points along +-axes and a few fixed directions
-    rng = np.random.default_rng(0)
-    dirs = np.vstack([np.eye(dw), -np.eye(dw), rng.normal(size=(4 * dw, dw))])
-    scale = np.abs(DT).max(axis=1)
-    scale[scale == 0] = 1.0
-    S = np.unique(np.argmax((dirs / scale) @ DT, axis=1))
+    if tree is None:
+        S = initial_columns(DT)
+    else:
+        if "initial" not in tree.memo:
+            tree.memo["initial"] = initial_columns(DT)
+        S = tree.memo["initial"]
     big = 1e3
     nrow = dw + ns + ne
     # columns: x (free) | artificials (+,-) for the equilibrium rows | rho_S
@@ -70,11 +85,8 @@ def helping_force(model: ForceModel, DT: np.ndarray, negative: str = "w1") -> tu
         if status != "optimal":
             raise InvalidInputError(f"helping-force LP ended {status}")
         pi = rdual[:dw]
-        rc = 1.0 - pi @ DT
-        rc[in_set] = np.inf
-        new = np.flatnonzero(rc < -1e-12)
+        new = _priced(pi, DT, in_set, tree)
         if new.size:
-            new = new[np.argsort(rc[new])[:_ADD_PER_ROUND]]
             lp.add_cols(np.ones(len(new)), np.zeros(len(new)), np.full(len(new), INF), _rho_cols(DT[:, new], nrow))
             cols.extend(new.tolist())
             in_set[new] = True
@@ -94,6 +106,35 @@ def helping_force(model: ForceModel, DT: np.ndarray, negative: str = "w1") -> tu
     ks = np.asarray(cols)
     nz = rho > 0
     return float(rho.sum()), ks[nz], rho[nz], n_lps
+
+
+def _priced(pi: np.ndarray, DT: np.ndarray, in_set: np.ndarray, tree: WrenchTree | None) -> np.ndarray:
+    """OWS points outside the set whose reduced cost ``1 - pi . d`` is below ``-1e-12``, most negative first
+    (at most ``_ADD_PER_ROUND``)."""
+    if tree is None:
+        idx = None
+        rc = 1.0 - pi @ DT
+    else:
+        # a leaf's box bounds pi . d from above; a margin covers the rounding of both sides
+        if "reach_t" not in tree.memo:
+            tree.memo["reach_t"] = np.abs(tree.centers_t) + tree.halves_t
+        a = np.abs(pi)
+        ub = pi @ tree.centers_t + a @ tree.halves_t
+        slack = 1e-10 * (a @ tree.memo["reach_t"])
+        live = np.flatnonzero(ub + slack > 1.0 + 1e-12)
+        if live.size == 0:
+            return live
+        if 4 * live.size > ub.size:  # most leaves are candidates: one product over all points is cheaper
+            idx = None
+            rc = 1.0 - pi @ DT
+        else:
+            idx = tree.points(live)
+            rc = 1.0 - pi @ DT[:, idx]
+    rc[in_set if idx is None else in_set[idx]] = np.inf
+    new = np.flatnonzero(rc < -1e-12)
+    if new.size:
+        new = new[np.argsort(rc[new], kind="stable")[:_ADD_PER_ROUND]]
+    return new if idx is None else idx[new]
 
 
 def _rho_cols(DTk: np.ndarray, nrow: int) -> np.ndarray:

@@ -21,6 +21,7 @@ from graspsim.errors import (
     InvalidPolygonError,
     NonFiniteError,
     OpenMeshWarning,
+    SelfIntersectingPolygonError,
 )
 from graspsim.measure.contact import as_vector
 from graspsim.measure.geometry import closest_on_segments, closest_on_triangles
@@ -28,6 +29,10 @@ from graspsim.measure.tolerances import tol
 from graspsim.measure.wrench import wrenches
 
 POINT_MODES = ("exact", "centroid")
+#: the largest accepted coordinate magnitude and the smallest object [m]: squared areas and
+#: wrenches stay far from overflow and underflow
+MAX_COORDINATE = 1e50
+MIN_EXTENT = 1e-50
 
 
 @dataclass(frozen=True, eq=False)
@@ -82,8 +87,14 @@ class ObjectWrenchSpace:
         f = np.asarray(tm.faces, dtype=np.int64)
         if v.size == 0 or f.size == 0:
             raise InvalidMeshError("mesh is empty: it needs at least one triangle face")
+        if v.ndim != 2 or v.shape[1] != 3 or f.ndim != 2 or f.shape[1] != 3:
+            raise InvalidMeshError(f"mesh must have (V, 3) vertices and (F, 3) triangles, got {v.shape}, {f.shape}")
+        if f.min() < 0 or f.max() >= len(v):
+            raise InvalidMeshError(f"mesh faces index vertices 0..{f.max()} but it has {len(v)} vertices")
         if not np.all(np.isfinite(v)):
             raise NonFiniteError("mesh has non-finite vertex coordinates")
+        _check_extent(v, "mesh")
+        tm, v, f = _oriented(tm, v, f)
         tri = v[f]
         cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         dblarea = np.linalg.norm(cross, axis=1)
@@ -140,24 +151,29 @@ class ObjectWrenchSpace:
         t0 = time.perf_counter()
         _check_mode(points)
         try:
-            v = np.asarray(xy, dtype=float)
+            raw = np.asarray(xy)
+            if raw.dtype.kind not in "iuf":
+                raise TypeError(f"got {raw.dtype} values")
+            v = np.asarray(raw, dtype=float)
         except (TypeError, ValueError) as exc:
-            raise InvalidPolygonError(f"polygon must be an (n, 2) array of numbers: {exc}") from exc
+            raise InvalidPolygonError(f"polygon must be an (n, 2) array of real numbers: {exc}") from exc
         if v.ndim != 2 or v.shape[1] != 2:
             raise InvalidPolygonError(f"polygon must have shape (n, 2), got {v.shape}")
         if v.shape[0] < 3:
             raise InvalidPolygonError(f"polygon needs at least 3 points, got {v.shape[0]}")
         if not np.all(np.isfinite(v)):
             raise NonFiniteError("polygon has non-finite coordinates")
+        _check_extent(v, "polygon")
         nxt = np.roll(v, -1, axis=0)
         area2 = float(np.sum(v[:, 0] * nxt[:, 1] - nxt[:, 0] * v[:, 1]))
         diag = float(np.linalg.norm(v.max(0) - v.min(0))) or 1.0
-        if abs(area2) <= tol.degenerate * diag * diag:
-            raise InvalidPolygonError("polygon has zero area")
         f = np.stack([np.arange(len(v)), (np.arange(len(v)) + 1) % len(v)], axis=1)
         d = nxt - v
         length = np.linalg.norm(d, axis=1)
         good = length > 1e-12 * diag
+        check_simple_polygon(v, good)
+        if abs(area2) <= tol.degenerate * diag * diag:
+            raise InvalidPolygonError("polygon has zero area")
         sign = 1.0 if area2 > 0 else -1.0  # CCW: outward normal is (dy, -dx)
         normals = np.zeros_like(d)
         normals[good] = sign * np.stack([d[good, 1], -d[good, 0]], axis=1) / length[good, None]
@@ -275,7 +291,119 @@ class ObjectWrenchSpace:
         return faces, best_feet, best
 
 
+def _check_extent(v: np.ndarray, what: str) -> None:
+    """Coordinates must leave room for areas and wrenches (lengths squared, times forces)."""
+    err = InvalidPolygonError if what == "polygon" else InvalidMeshError
+    big = float(np.max(np.abs(v)))
+    if big > MAX_COORDINATE:
+        raise err(
+            f"{what} has a coordinate of magnitude {big:.3g} m; accepted: below {MAX_COORDINATE:g} m "
+            "(lengths are metres: is a unit wrong?)"
+        )
+    extent = float(np.max(v.max(0) - v.min(0)))
+    if extent == 0.0 or extent <= 1e-12 * big:
+        raise err(f"{what} has no extent: all its vertices coincide (within 1e-12 of their magnitude {big:.3g} m)")
+    if extent < MIN_EXTENT:
+        raise err(
+            f"{what} is {extent:.3g} m across; accepted: at least {MIN_EXTENT:g} m (lengths are metres: "
+            "is a unit wrong?)"
+        )
+
+
+def _oriented(tm, v: np.ndarray, f: np.ndarray):
+    """The mesh with consistent outward winding (a repaired copy, with a warning), as (tm, v, f).
+
+    A triangle soup (a closed surface whose vertices are not shared) is merged first. A closed
+    mesh wound inward as a whole is left to the caller (one sign for the whole mesh, silently).
+    """
+    from graspsim.meshio import merged_copy, oriented
+
+    if not tm.is_watertight:
+        m = merged_copy(tm)
+        if len(m.faces) and m.is_watertight:
+            tm, v, f = m, np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int64)
+    fixed = oriented(tm, "mesh", stacklevel=3)
+    if fixed is tm:
+        return tm, v, f
+    return fixed, np.asarray(fixed.vertices, dtype=float), np.asarray(fixed.faces, dtype=np.int64)
+
+
+def check_simple_polygon(v: np.ndarray, good: np.ndarray | None = None) -> None:
+    """Raise :class:`SelfIntersectingPolygonError` unless the closed polygon ``v`` (n, 2) is simple.
+
+    Two edges that are not neighbours must not meet at all; neighbours must meet only at their
+    shared vertex (no fold back along each other). Zero-length edges (``~good``) are skipped.
+    """
+    n = len(v)
+    idx = np.flatnonzero(np.ones(n, dtype=bool) if good is None else good)
+    if len(idx) < 3:
+        raise InvalidPolygonError(f"polygon needs at least 3 edges of nonzero length, got {len(idx)}")
+    a = v[idx]
+    b = v[(idx + 1) % n]
+    m = len(idx)
+    scale = float(np.max(np.abs(v))) or 1.0
+    eps = 1e-12 * scale
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+
+    def orient(p, q, r):
+        return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
+
+    # sweep along x: edges sorted by their left end; a chunk of them meets only edges whose
+    # left end lies within [its leftmost - widest edge, its rightmost]
+    order = np.argsort(lo[:, 0], kind="stable")
+    left = lo[order, 0]
+    width = float(np.max(hi[:, 0] - lo[:, 0]))
+    chunk = 256
+    for s in range(0, m, chunk):
+        rows = order[s : s + chunk]
+        j0 = int(np.searchsorted(left, left[s] - width - eps, side="left"))
+        j1 = int(np.searchsorted(left, float(hi[rows, 0].max()) + eps, side="right"))
+        i = rows[:, None]
+        j = order[j0:j1][None, :]
+        # each pair once (i < j), bounding boxes overlapping
+        over = (j > i) & (lo[i, 0] <= hi[j, 0] + eps) & (lo[j, 0] <= hi[i, 0] + eps) \
+            & (lo[i, 1] <= hi[j, 1] + eps) & (lo[j, 1] <= hi[i, 1] + eps)
+        r, c = np.nonzero(over)
+        if r.size == 0:
+            continue
+        ii, jj = rows[r], order[j0:j1][c]
+        A, B, C, D = a[ii], b[ii], a[jj], b[jj]
+        d1, d2 = orient(C, D, A), orient(C, D, B)
+        d3, d4 = orient(A, B, C), orient(A, B, D)
+        lab = np.linalg.norm(B - A, axis=1)
+        lcd = np.linalg.norm(D - C, axis=1)
+        t1, t2 = eps * lcd, eps * lab
+        cross = (((d1 > t1) & (d2 < -t1)) | ((d1 < -t1) & (d2 > t1))) & \
+                (((d3 > t2) & (d4 < -t2)) | ((d3 < -t2) & (d4 > t2)))
+
+        def on(p, q, r, d, t):  # r on segment pq (collinear and within its box)
+            return (np.abs(d) <= t) & (np.minimum(p[:, 0], q[:, 0]) - eps <= r[:, 0]) \
+                & (r[:, 0] <= np.maximum(p[:, 0], q[:, 0]) + eps) \
+                & (np.minimum(p[:, 1], q[:, 1]) - eps <= r[:, 1]) & (r[:, 1] <= np.maximum(p[:, 1], q[:, 1]) + eps)
+
+        nxt = (jj == ii + 1) | ((ii == 0) & (jj == m - 1))
+        # neighbours share one vertex: B == C (i then j) or A == D (the wrap-around pair)
+        touch_c = on(A, B, C, d3, t2)
+        touch_d = on(A, B, D, d4, t2)
+        touch_a = on(C, D, A, d1, t1)
+        touch_b = on(C, D, B, d2, t1)
+        wrap = (ii == 0) & (jj == m - 1)
+        shared_ok = np.where(wrap, touch_d & touch_a & ~touch_c & ~touch_b,
+                             touch_c & touch_b & ~touch_d & ~touch_a)
+        meets = cross | touch_a | touch_b | touch_c | touch_d
+        bad = np.where(nxt, meets & ~shared_ok, meets)
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            e1, e2 = int(idx[ii[k]]), int(idx[jj[k]])
+            how = "fold back along each other" if nxt[k] else ("cross" if cross[k] else "touch")
+            raise SelfIntersectingPolygonError(
+                f"polygon is not simple: edges {e1} ({v[e1].tolist()} -> {v[(e1 + 1) % n].tolist()}) and "
+                f"{e2} ({v[e2].tolist()} -> {v[(e2 + 1) % n].tolist()}) {how}; accepted: a simple polygon "
+                "(no two edges meet except neighbours at their shared vertex), vertices in order around it"
+            )
+
+
 def _check_mode(points: str) -> None:
-    if points not in POINT_MODES:
+    if not isinstance(points, str) or points not in POINT_MODES:
         raise InvalidInputError(f"points must be one of {list(POINT_MODES)}, got {points!r}")
 

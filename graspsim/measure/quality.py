@@ -4,16 +4,26 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from graspsim.errors import ContactOffSurfaceError, DimensionMismatchError, InvalidInputError
+from graspsim.errors import (
+    DimensionMismatchError,
+    InvalidEdgesError,
+    InvalidForceError,
+    InvalidInputError,
+    InvalidTypeError,
+    NegligibleForceWarning,
+)
+from graspsim.measure.contact import Contact
 from graspsim.measure.forces import ForceModel, force_model
 from graspsim.measure.gauge import GaugeSolver
 from graspsim.measure.negative import NEGATIVE_SETS, helping_force
 from graspsim.measure.ows import ObjectWrenchSpace
 from graspsim.measure.positive import max_gauge
+from graspsim.measure.surface import check_contacts
 from graspsim.measure.tolerances import tol
 from graspsim.measure.tree import WrenchTree
 
@@ -64,6 +74,12 @@ class Quality:
     negative: str = "w1"
     extra: dict = field(default_factory=dict, repr=False)
 
+    def __post_init__(self) -> None:
+        # a grasp that balances without force closure scores exactly 0 (measure.md), never -0.0
+        for name in ("value", "helping_total", "rho_min"):
+            if getattr(self, name) == 0:
+                object.__setattr__(self, name, 0.0)
+
     def as_dict(self) -> dict:
         """A JSON-ready summary."""
         out = {
@@ -99,30 +115,182 @@ def wrench_tree(ows: ObjectWrenchSpace) -> WrenchTree | None:
     if len(ows) < 2000:
         return None
     if "wrench_tree" not in ows._cache:
-        ows._cache["wrench_tree"] = WrenchTree.build(-ows.wrenches)
+        ows._cache["wrench_tree"] = WrenchTree.build(disturbances_t(ows).T)  # a view: no copy
     return ows._cache["wrench_tree"]
 
 
-def prepare(ows: ObjectWrenchSpace, contacts, edges: int, surface_tol: float | None) -> ForceModel:
-    """Validate a grasp against its object and build the force model."""
+#: the most friction-pyramid edges accepted (the LPs grow with them; 8 is the paper's, 32 plenty)
+MAX_EDGES = 4096
+
+#: max forces [N] the measure routes that do not normalise (resistibility, reference_quality)
+#: accept; grasp_quality, inscribed_ball and gws_volume accept any finite positive force.
+UNSCALED_FORCE_RANGE = (1e-6, 1e6)
+
+
+def contact_list(contacts) -> list[Contact]:
+    """``contacts`` as a list of :class:`Contact`, or a clear error."""
+    if isinstance(contacts, Contact):
+        raise InvalidTypeError("contacts must be a sequence of Contact values; wrap a single one in a list")
+    if isinstance(contacts, (str, bytes, dict)) or not hasattr(contacts, "__iter__"):
+        raise InvalidTypeError(f"contacts must be a sequence of Contact values, got {type(contacts).__name__}")
+    out = list(contacts)
+    if not out:
+        raise InvalidInputError("a grasp needs at least one contact, got none")
+    for i, c in enumerate(out):
+        if not isinstance(c, Contact):
+            raise InvalidTypeError(
+                f"contact {i + 1} must be a graspsim.Contact, got {type(c).__name__} {c!r}"
+            )
+    return out
+
+
+#: an origin farther than this many object sizes from the object's box centre: grasp_quality
+#: computes about the centre instead (M does not depend on the origin: measure.md property 1);
+#: the routes that do not (resistibility, reference_quality) refuse one beyond ORIGIN_RANGE_UNSCALED.
+ORIGIN_RANGE = 10.0
+ORIGIN_RANGE_UNSCALED = 1e3
+
+
+def origin_offset(ows) -> float:
+    """Distance of the torque origin from the object's bounding-box centre, in object sizes."""
+    centre = 0.5 * (ows.vertices.max(0) + ows.vertices.min(0))
+    return float(np.linalg.norm(ows.origin - centre)) / max(ows.size, np.finfo(float).tiny)
+
+
+def well_placed(ows: ObjectWrenchSpace) -> ObjectWrenchSpace:
+    """``ows``, or the same object's OWS about its box centre when its origin is far (cached)."""
+    if origin_offset(ows) <= ORIGIN_RANGE:
+        return ows
+    if "near_origin" not in ows._cache:
+        ows._cache["near_origin"] = ows.with_origin(0.5 * (ows.vertices.max(0) + ows.vertices.min(0)))
+    return ows._cache["near_origin"]
+
+
+def check_grasp_size(contacts, edges) -> None:
+    """Edges within [3, MAX_EDGES] (3D), contact points within the accepted coordinates."""
+    from graspsim.measure.forces import check_edges
+    from graspsim.measure.ows import MAX_COORDINATE
+
+    if any(c.dim == 3 for c in contacts):
+        s = check_edges(edges)
+        if s > MAX_EDGES:
+            raise InvalidEdgesError(f"edges must be at most {MAX_EDGES} (pyramid sides), got {s}")
+    for i, c in enumerate(contacts):
+        big = float(np.max(np.abs(c.point)))
+        if big > MAX_COORDINATE:
+            raise InvalidInputError(
+                f"contact {i + 1} has a coordinate of magnitude {big:.3g} m; accepted: below "
+                f"{MAX_COORDINATE:g} m (lengths are metres: is a unit wrong?)"
+            )
+
+
+def force_scale(contacts) -> float:
+    """The power of two nearest the largest max force: dividing by it is exact (measure.md property 3)."""
+    top = max(c.max_force for c in contacts)
+    return 2.0 ** min(1023, max(-1074, round(math.log2(top))))
+
+
+def negligible(contacts) -> list[int]:
+    """Indices of the contacts whose max force is below ``tol.negligible_force`` of the largest."""
+    top = max(c.max_force for c in contacts)
+    return [i for i, c in enumerate(contacts) if c.max_force < tol.negligible_force * top]
+
+
+def drop_negligible(contacts, scale: float = 1.0) -> list[Contact]:
+    """The contacts without the negligible ones, with a :class:`NegligibleForceWarning` naming them.
+
+    scale : the factor the max forces were divided by (for the message, in the caller's newtons)."""
+    small = negligible(contacts)
+    if not small:
+        return contacts
+    from graspsim.measure.surface import user_stacklevel
+
+    top = max(c.max_force for c in contacts) * scale
+    warnings.warn(
+        f"contact(s) {', '.join(str(i + 1) for i in small)} have max_force "
+        f"{', '.join(f'{contacts[i].max_force * scale:.3g}' for i in small)} N, below "
+        f"{tol.negligible_force:g} of the largest ({top:.3g} N): the measure cannot resolve what they "
+        "add, so they are left out",
+        NegligibleForceWarning,
+        stacklevel=user_stacklevel(),
+    )
+    return [c for i, c in enumerate(contacts) if i not in set(small)]
+
+
+def scaled_contacts(contacts, factor: float) -> list[Contact]:
+    """The contacts with every max force divided by ``factor`` (a power of two: exact), nothing else touched."""
+    out = []
+    for c in contacts:
+        d = object.__new__(Contact)
+        for name in ("point", "normal", "friction"):
+            object.__setattr__(d, name, getattr(c, name))
+        object.__setattr__(d, "max_force", c.max_force / factor)
+        out.append(d)
+    return out
+
+
+def prepare(ows: ObjectWrenchSpace, contacts, edges: int, surface_tol: float | None, *,
+            scaled: bool = False, check: bool = True) -> ForceModel:
+    """Validate a grasp against its object and build the force model.
+
+    Checks the contacts against the surface (distance, normals: graspsim/measure/surface.py).
+    ``scaled``: the caller divided the forces by :func:`force_scale` (and scales its results
+    back); otherwise the largest max force must lie in :data:`UNSCALED_FORCE_RANGE`.
+    """
     if not isinstance(ows, ObjectWrenchSpace):
-        raise InvalidInputError(f"ows must be an ObjectWrenchSpace, got {type(ows).__name__}")
-    contacts = list(contacts)
+        raise InvalidTypeError(f"ows must be an ObjectWrenchSpace, got {type(ows).__name__}")
+    contacts = contact_list(contacts)
+    dims = {c.dim for c in contacts}
+    if dims != {ows.dim}:
+        raise DimensionMismatchError(
+            f"contacts are {'/'.join(f'{d}D' for d in sorted(dims))} but the object is {ows.dim}D; "
+            "accepted: 2D contacts on a polygon, 3D contacts on a mesh"
+        )
+    check_grasp_size(contacts, edges)
     model = force_model(contacts, ows.origin, edges)
-    if model.dim != ows.dim:
-        raise DimensionMismatchError(f"contacts are {model.dim}D but the object is {ows.dim}D")
-    limit = tol.surface * ows.size if surface_tol is None else float(surface_tol)
-    if math.isfinite(limit):
-        faces, feet, dists = ows.closest_many(np.array([c.point for c in contacts]))
-        for i, c in enumerate(contacts):
-            face, foot, dist = int(faces[i]), feet[i], float(dists[i])
-            if dist > limit:
-                raise ContactOffSurfaceError(
-                    f"contact {i + 1} at {c.point.tolist()} is {dist:.3g} m from the surface "
-                    f"(nearest: face {face} at {np.round(foot, 6).tolist()}); accepted: within "
-                    f"{limit:.3g} m (surface_tol)"
-                )
+    if check:
+        check_contacts(ows, contacts, surface_tol)
+    if not scaled:
+        far = origin_offset(ows)
+        if far > ORIGIN_RANGE_UNSCALED:
+            raise InvalidInputError(
+                f"the torque origin {ows.origin.tolist()} is {far:.3g} object sizes from the object; accepted: "
+                f"within {ORIGIN_RANGE_UNSCALED:g} sizes for this route (M does not depend on the origin: "
+                "grasp_quality moves a far one itself)"
+            )
+        top = float(model.max_forces.max())
+        lo, hi = UNSCALED_FORCE_RANGE
+        if not lo <= top <= hi:
+            raise InvalidForceError(
+                f"largest max_force {top:g} N is outside [{lo:g}, {hi:g}] N, the range this route "
+                "accepts (the LP tolerances are absolute); grasp_quality accepts any scale, or "
+                "express the forces in another unit (M scales linearly with them)"
+            )
+        small = negligible(contacts)
+        if small:
+            raise InvalidForceError(
+                f"contact(s) {', '.join(str(i + 1) for i in small)} have a max_force below "
+                f"{tol.negligible_force:g} of the largest, which this route cannot resolve; accepted: forces "
+                "within that ratio (leave such a finger out: grasp_quality does, with a warning)"
+            )
     return model
+
+
+def _unscale(q: "Quality", s: float) -> "Quality":
+    """``q`` computed with forces divided by ``s``, in the original units (M is positively homogeneous)."""
+    if s == 1.0:
+        return q
+    fatal = None if q.fatal is None else FatalSpot(q.fatal.face, q.fatal.point, q.fatal.force * s)
+    helping = tuple(HelpingForce(h.face, h.point, h.force * s) for h in q.helping)
+    extra = dict(q.extra)
+    if "helping_rho" in extra:
+        extra["helping_rho"] = extra["helping_rho"] * s
+    value, total, rho_min = q.value * s, q.helping_total * s, q.rho_min * s
+    if not all(math.isfinite(x) for x in (value, total, rho_min)):
+        raise InvalidForceError(f"max forces around {s:g} N make M overflow; express them in another unit")
+    return Quality(value=value, force_closure=q.force_closure, fatal=fatal, helping=helping,
+                   helping_total=total, rho_min=rho_min, time_s=q.time_s, n_lps=q.n_lps,
+                   method=q.method, negative=q.negative, extra=extra)
 
 
 def grasp_quality(
@@ -139,12 +307,36 @@ def grasp_quality(
     (1 or more; 2D or 3D like the object). edges : friction pyramid edges in 3D (>= 3;
     2D always uses 2). negative : ``"w1"`` (default, continuous) or ``"full"`` (eq. 4
     read literally, discontinuous at the force-closure boundary). surface_tol : how far
-    [m] a contact may be from the surface (default 1e-4 of the object's size; ``inf`` skips).
+    [m] a contact may be from the surface (default 1e-4 of the object's size; ``inf`` skips
+    that check; the normals are checked whatever it is: docs/errors.md). The max forces may
+    have any finite positive scale: they are divided by a power of two near the largest
+    internally and the results scaled back (M is positively homogeneous in them).
     """
-    if negative not in NEGATIVE_SETS:
+    if not isinstance(negative, str) or negative not in NEGATIVE_SETS:
         raise InvalidInputError(f"negative must be one of {list(NEGATIVE_SETS)}, got {negative!r}")
     t0 = time.perf_counter()
-    model = prepare(ows, contacts, edges, surface_tol)
+    if not isinstance(ows, ObjectWrenchSpace):
+        raise InvalidTypeError(f"ows must be an ObjectWrenchSpace, got {type(ows).__name__}")
+    ows = well_placed(ows)
+    contacts = contact_list(contacts)
+    s = force_scale(contacts)
+    if s != 1.0:
+        contacts = scaled_contacts(contacts, s)
+    if not negligible(contacts):
+        return _unscale(_quality(ows, contacts, edges, negative, surface_tol, t0), s)
+    prepare(ows, contacts, edges, surface_tol, scaled=True)  # every contact is checked
+    q = _quality(ows, drop_negligible(contacts, s), edges, negative, surface_tol, t0, check=False)
+    if not q.force_closure and negative == "w1":
+        # the negligible fingers' wrenches lie within the zero of 0, so 0 is within the zero of
+        # W1 (effort-normalised): the least helping force is below the zero, the grasp marginal
+        q = Quality(value=0.0, force_closure=False, fatal=None, helping=(), helping_total=0.0, rho_min=0.0,
+                    time_s=time.perf_counter() - t0, n_lps=q.n_lps, negative=negative,
+                    extra={"helping_index": np.zeros(0, dtype=np.int64), "helping_rho": np.zeros(0)})
+    return _unscale(q, s)
+
+
+def _quality(ows, contacts, edges, negative, surface_tol, t0, check: bool = True) -> Quality:
+    model = prepare(ows, contacts, edges, surface_tol, scaled=True, check=check)
     solver = GaugeSolver(model)
     zero = tol.zero * model.scale
     fc = False
@@ -160,7 +352,7 @@ def grasp_quality(
             time_s=time.perf_counter() - t0, n_lps=solver.n_lps + 1, negative=negative,
             extra={"fatal_index": k},
         )
-    total, ks, rho, n_lps = helping_force(model, disturbances_t(ows), negative)
+    total, ks, rho, n_lps = helping_force(model, disturbances_t(ows), negative, wrench_tree(ows))
     if total <= zero:
         total, ks, rho = 0.0, ks[:0], rho[:0]
     helping = tuple(

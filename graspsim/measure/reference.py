@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from graspsim.errors import InvalidInputError
-from graspsim.measure.closure import is_force_closure
+from graspsim.measure.closure import force_closure_of
 from graspsim.measure.forces import ForceModel
 from graspsim.measure.lp import INF, LinearProgram
 from graspsim.measure.negative import NEGATIVE_SETS
@@ -126,7 +126,7 @@ def reference_quality(ows, contacts, edges: int = 8, *, negative: str = "w1", ge
     idx = np.arange(len(ows)) if points is None else np.asarray(points)
     D = -ows.wrenches[idx]
     zero = tol.zero * model.scale
-    if is_force_closure(contacts, ows.origin, edges):
+    if force_closure_of(model):
         rho = rho_lps(model, D, generators)
         i = int(np.argmin(rho))
         k = int(idx[i])

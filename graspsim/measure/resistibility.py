@@ -15,8 +15,9 @@ import numpy as np
 
 from graspsim.measure.gauge import GaugeSolver, Solved
 from graspsim.measure.ows import ObjectWrenchSpace
-from graspsim.measure.quality import disturbances_t, prepare
+from graspsim.measure.quality import disturbances_t, prepare, wrench_tree
 from graspsim.measure.tolerances import tol
+from graspsim.measure.tree import WrenchTree
 
 
 @dataclass(frozen=True)
@@ -55,13 +56,21 @@ def blue_red(values: np.ndarray) -> np.ndarray:
     return out
 
 
-def corner_gauges(solver: GaugeSolver, DT: np.ndarray, fc: bool = True) -> np.ndarray:
+def corner_gauges(solver: GaugeSolver, DT: np.ndarray, fc: bool = True, tree: WrenchTree | None = None) -> np.ndarray:
     """Exact ``gamma`` (``inf`` where ``rho = 0``) for every column of ``DT`` (dw, K).
 
     For a grasp that is not force closure (``fc=False``), a direction no positive
     multiple of the grasp reaches gets a Farkas certificate from its LP, which settles
     every other direction it separates (``rho = 0`` there) by one product too.
+
+    ``tree`` (the OWS's box hierarchy): each certificate is first tested on the boxes of
+    the leaves that still hold undecided points; a leaf wholly inside the certified cone is
+    settled without a per-point test, a leaf wholly outside is skipped, and only the
+    leaves the cone's boundary crosses are tested point by point. The points settled,
+    and the order of the LPs, are those of the plain route.
     """
+    if tree is not None:
+        return _corner_gauges_tree(solver, DT, fc, tree)
     K = DT.shape[1]
     gamma = np.full(K, np.nan)
     m = solver.m
@@ -98,6 +107,86 @@ def corner_gauges(solver: GaugeSolver, DT: np.ndarray, fc: bool = True) -> np.nd
     return gamma
 
 
+def _corner_gauges_tree(solver: GaugeSolver, DT: np.ndarray, fc: bool, tree: WrenchTree) -> np.ndarray:
+    K = DT.shape[1]
+    gamma = np.full(K, np.nan)
+    m = solver.m
+    slack = tol.certify * max(1.0, solver.model.scale)
+    perm = np.random.default_rng(0).permutation(K)
+    decided = np.zeros(K, dtype=bool)
+    if not fc and not solver.full_rank:
+        U = np.linalg.svd(solver.model.G)[0][:, : solver.rank]
+        off = np.linalg.norm(DT - U @ (U.T @ DT), axis=0) > 1e-12 * np.maximum(np.linalg.norm(DT, axis=0), 1e-300)
+        gamma[off] = np.inf
+        decided |= off
+    left = np.bincount(tree.leaf_of[~decided], minlength=len(tree.starts) - 1)  # undecided per leaf
+    ptr = 0
+
+    def settle(pts: np.ndarray, values) -> None:
+        gamma[pts] = values
+        decided[pts] = True
+        left[:] -= np.bincount(tree.leaf_of[pts], minlength=len(left))
+
+    def classify(upper: np.ndarray, lower: np.ndarray, open_: np.ndarray):
+        """(leaves wholly inside, leaves the boundary crosses) among the open leaves."""
+        inside = upper <= slack
+        cross = ~inside & (lower <= slack)
+        return open_[inside], open_[cross]
+
+    while True:
+        # the next undecided point in the fixed pseudo-random order
+        while ptr < K:
+            chunk = perm[ptr : ptr + 4096]
+            free = np.flatnonzero(~decided[chunk])
+            if free.size:
+                ptr += int(free[0])
+                break
+            ptr += len(chunk)
+        if ptr >= K:
+            break
+        k = int(perm[ptr])
+        sol = solver.solve(DT[:, k], strict=fc)
+        if not isinstance(sol, Solved):
+            settle(np.array([k]), np.inf)
+            if sol is None:
+                continue
+            a = sol @ solver.AGp  # rho = 0 wherever a . d > slack
+            open_ = np.flatnonzero(left > 0)
+            c = a @ tree.centers_t[:, open_]
+            r = np.abs(a) @ tree.halves_t[:, open_]
+            # "inside" here: every point of the leaf is separated (rho = 0)
+            inside, cross = open_[c - r > slack], open_[(c - r <= slack) & (c + r > slack)]
+            pts = tree.points(inside)
+            pts = pts[~decided[pts]]
+            cp = tree.points(cross)
+            cp = cp[~decided[cp]]
+            cp = cp[(a @ DT[:, cp]) > slack]
+            settle(np.concatenate([pts, cp]), np.inf)
+            continue
+        cert = solver.certifier(sol)
+        settle(np.array([k]), sol.gamma)
+        if cert is None:
+            continue
+        H, T = cert
+        open_ = np.flatnonzero(left > 0)
+        if open_.size == 0:
+            break
+        Ha = np.abs(H)
+        HC = H @ tree.centers_t[:, open_]
+        HR = Ha @ tree.halves_t[:, open_]
+        inside, cross = classify((HC + HR).max(axis=0), (HC - HR).max(axis=0), open_)
+        pts = tree.points(inside)
+        pts = pts[~decided[pts]]
+        cp = tree.points(cross)
+        cp = cp[~decided[cp]]
+        Dc = DT[:, cp]
+        ok = (H @ Dc).max(axis=0) <= slack
+        pts = np.concatenate([pts, cp[ok]])
+        if pts.size:
+            settle(pts, T[m] @ DT[:, pts])
+    return gamma
+
+
 def resistibility(ows: ObjectWrenchSpace, contacts, edges: int = 8, *, surface_tol=None) -> Resistibility:
     """The exact resistibility map of a grasp, per face corner, per face and per vertex."""
     t0 = time.perf_counter()
@@ -108,7 +197,7 @@ def resistibility(ows: ObjectWrenchSpace, contacts, edges: int = 8, *, surface_t
         margin, _ = solver.center()
         fc = margin > tol.zero * model.scale
     with np.errstate(divide="ignore"):
-        rho = 1.0 / corner_gauges(solver, disturbances_t(ows), fc)
+        rho = 1.0 / corner_gauges(solver, disturbances_t(ows), fc, wrench_tree(ows))
     rho[rho < tol.zero * model.scale] = 0.0
     n_lps = solver.n_lps + 1
     nf, nv = len(ows.face_vertices), len(ows.vertices)

@@ -21,6 +21,15 @@ class Tolerances:
     surface: float = 1e-4
     #: a normal shorter than this cannot be made unit.
     normal: float = 1e-12
+    #: a contact normal farther than this [deg] from the surface's normal cone at its foot warns
+    #: (docs/errors.md, "Normals"); one whose cosine with it is below ``normal_tangent`` is an error.
+    normal_warn_deg: float = 30.0
+    normal_tangent: float = 1e-9
+    #: faces within ``incident * bbox_diagonal`` of a contact's foot meet there (edges, vertices).
+    incident: float = 1e-9
+    #: a finger whose max force is below ``negligible_force`` of the largest is left out of the
+    #: measure, with a warning (docs/errors.md, "Forces").
+    negligible_force: float = 1e-7
 
 
 tol = Tolerances()

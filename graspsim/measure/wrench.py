@@ -25,7 +25,16 @@ def wrenches(points: np.ndarray, forces: np.ndarray, origin: np.ndarray) -> np.n
     if r.shape[-1] == 2:
         tau = r[..., 0] * f[..., 1] - r[..., 1] * f[..., 0]
         return np.concatenate([f, tau[..., None]], axis=-1)
-    return np.concatenate([f, np.cross(r, f)], axis=-1)
+    out = np.empty(r.shape[:-1] + (6,))
+    out[..., :3] = f
+    # r x f by components (np.cross's own formula, without its temporaries)
+    np.multiply(r[..., 1], f[..., 2], out=out[..., 3])
+    out[..., 3] -= r[..., 2] * f[..., 1]
+    np.multiply(r[..., 2], f[..., 0], out=out[..., 4])
+    out[..., 4] -= r[..., 0] * f[..., 2]
+    np.multiply(r[..., 0], f[..., 1], out=out[..., 5])
+    out[..., 5] -= r[..., 1] * f[..., 0]
+    return out
 
 
 def wrench_map(point: np.ndarray, origin: np.ndarray) -> np.ndarray:

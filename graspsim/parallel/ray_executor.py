@@ -31,12 +31,12 @@ def import_ray():
     return ray
 
 
-def _run_chunk_remote(jobs_ref, cache_dir, tasks):
+def _run_chunk_remote(jobs_ref, cache_dir, tasks, cache_writable=None):
     """Body of the Ray task: set the worker up once per process (and per job list), run the chunk."""
     jobs = jobs_ref  # Ray resolves object refs passed as arguments
     key = tuple(j.hash for j in jobs)
     if worker._STATE.get("ray_key") != key:
-        worker.init_worker(jobs, cache_dir)
+        worker.init_worker(jobs, cache_dir, cache_writable)
         worker._STATE["ray_key"] = key
     return worker.run_chunk(tasks)
 
@@ -46,12 +46,14 @@ class RayExecutor:
 
     name = "ray"
 
-    def __init__(self, workers: int, address: str | None = None, cache_dir: str | None = None) -> None:
+    def __init__(self, workers: int, address: str | None = None, cache_dir: str | None = None,
+                 cache_writable: bool | None = None) -> None:
         if workers < 1:
             raise GraspsimError(f"--workers must be at least 1, got {workers}")
         self.workers = workers
         self.address = address
         self.cache_dir = cache_dir
+        self.cache_writable = cache_writable
 
     def run(self, jobs: list[Job], tasks: Iterable[Task], chunk: int = 1) -> Iterator[StepOutcome]:
         ray = import_ray()
@@ -64,12 +66,12 @@ class RayExecutor:
                 ray.init(num_cpus=self.workers, runtime_env=env, include_dashboard=False, log_to_driver=False)
             started_here = True
         remote = ray.remote(num_cpus=1, max_retries=0)(_run_chunk_remote)
+        running = []
         try:
             jobs_ref = ray.put(jobs)
             batches = chunked(tasks, chunk)
-            running = []
             for batch in batches:
-                running.append(remote.remote(jobs_ref, self.cache_dir, batch))
+                running.append(remote.remote(jobs_ref, self.cache_dir, batch, self.cache_writable))
                 if len(running) >= 2 * self.workers:
                     break
             while running:
@@ -78,7 +80,14 @@ class RayExecutor:
                     yield from ray.get(ref)
                     nxt = next(batches, None)
                     if nxt is not None:
-                        running.append(remote.remote(jobs_ref, self.cache_dir, nxt))
+                        running.append(remote.remote(jobs_ref, self.cache_dir, nxt, self.cache_writable))
+        except BaseException:  # interrupted or failed: stop the chunks still running on the cluster
+            for ref in running:
+                try:
+                    ray.cancel(ref, force=True)
+                except Exception:  # noqa: BLE001 - best effort, the store keeps what finished
+                    pass
+            raise
         finally:
             if started_here:
                 ray.shutdown()

@@ -1,9 +1,15 @@
-"""Work splitting: scenarios -> jobs (one per scenario hash) -> tasks (one per step not yet stored) -> chunks.
+"""Work splitting: scenarios -> jobs (one per scenario hash) -> tasks (warm-start chains not yet stored) -> chunks.
 
 A scenario's hash is the SHA-256 of its file's bytes and, for a mesh object,
 of the mesh file's bytes: editing either starts a fresh set of rows, while
 rerunning the same files resumes. Steps are numbered in the order of the
 scenario's SweepSpec (``step`` 0, 1, ...), the same order as ``graspsim run``.
+
+The unit of work is a warm-start chain (graspsim.sweep.chains): L consecutive
+steps run in order after ``start_chain()``; L is 1 for stateless steps. A task
+names its steps by index only; the worker computes each step's parameter
+values from its index (``SweepSpec.point(k)``), so nothing is allocated per
+step up front whatever the sweep's length.
 """
 
 from __future__ import annotations
@@ -15,6 +21,7 @@ from dataclasses import dataclass
 
 from graspsim.scenario.schema import Scenario
 from graspsim.store.records import ScenarioInfo
+from graspsim.sweep.chains import chain_length
 
 
 @dataclass(frozen=True)
@@ -23,11 +30,13 @@ class Job:
 
     modules : names of modules a fresh worker process imports so that ``make_step`` there finds the same
         kinds as here (step classes and factories of registered kinds).
+    chain : steps per warm-start chain of its step (graspsim.sweep.chains; 1 for stateless steps).
     """
 
     scenario: Scenario
     info: ScenarioInfo
     modules: tuple[str, ...]
+    chain: int = 1
 
     @property
     def hash(self) -> str:
@@ -36,11 +45,25 @@ class Job:
 
 @dataclass(frozen=True)
 class Task:
-    """One step to run: which job (its hash), the step index, and the parameter values."""
+    """Steps ``start .. stop - 1`` of one warm-start chain of job ``scenario_hash``, run in order after
+    ``start_chain()``; ``start`` is the chain's first step. Outcomes are returned for the steps in ``emit``
+    (all of them when None): a chain resumed in its middle recomputes the steps already stored without
+    storing them again."""
 
     scenario_hash: str
-    step: int
-    params: Mapping[str, float]
+    start: int
+    stop: int
+    emit: tuple[int, ...] | None = None
+
+    @property
+    def steps(self) -> tuple[int, ...] | range:
+        """The steps whose outcomes this task returns."""
+        return range(self.start, self.stop) if self.emit is None else self.emit
+
+    @property
+    def size(self) -> int:
+        """Steps computed."""
+        return self.stop - self.start
 
 
 def scenario_hash(scenario: Scenario) -> str:
@@ -79,35 +102,54 @@ def make_jobs(scenarios: Iterable[Scenario]) -> list[Job]:
         info = ScenarioInfo(hash=h, name=sc.name, source=str(sc.source) if sc.source else None, step_kind=kind,
                             steps_total=len(sc.sweep), parameters=sc.sweep.names, columns=tuple(step.columns),
                             units=dict(step.units))
-        jobs[h] = Job(sc, info, _registry_modules(step))
+        jobs[h] = Job(sc, info, _registry_modules(step), chain_length(step))
     return list(jobs.values())
 
 
 def pending_tasks(jobs: Iterable[Job], finished: Mapping[str, set[int]]) -> Iterator[Task]:
-    """Tasks of every step not in ``finished[hash]``, job by job, in sweep order."""
+    """A task per warm-start chain with a step not in ``finished[hash]``, job by job, in sweep order.
+
+    Lazy: steps are visited by index, nothing is allocated per step.
+    """
     for job in jobs:
         done = finished.get(job.hash, set())
-        for i, params in enumerate(job.scenario.sweep.points()):
-            if i not in done:
-                yield Task(job.hash, i, params)
+        n, length = len(job.scenario.sweep), job.chain
+        if length == 1:
+            for k in range(n):
+                if k not in done:
+                    yield Task(job.hash, k, k + 1)
+            continue
+        for start in range(0, n, length):
+            stop = min(start + length, n)
+            todo = [k for k in range(start, stop) if k not in done]
+            if not todo:
+                continue
+            if len(todo) == stop - start:
+                yield Task(job.hash, start, stop)
+            else:  # resumed mid-chain: recompute from the chain's first step, store only what is missing
+                yield Task(job.hash, start, todo[-1] + 1, tuple(todo))
 
 
-def chunk_size(n_tasks: int, workers: int, largest: int = 16) -> int:
+def chunk_size(n_steps: int, workers: int, largest: int = 16) -> int:
     """Steps per chunk: about 8 chunks per worker, 1 to ``largest`` steps each.
 
     Small chunks keep rows streaming and a kill loses little work; a few steps per chunk
-    amortise the per-message cost on sweeps of many fast steps.
+    amortise the per-message cost on sweeps of many fast steps. A chunk holds whole chains,
+    at least one.
     """
-    return max(1, min(largest, n_tasks // (8 * max(workers, 1))))
+    return max(1, min(largest, n_steps // (8 * max(workers, 1))))
 
 
 def chunked(tasks: Iterable[Task], size: int) -> Iterator[list[Task]]:
-    """``tasks`` in consecutive lists of ``size`` (the last may be shorter)."""
+    """``tasks`` in consecutive lists computing about ``size`` steps each (at least one task; the last may
+    be smaller)."""
     batch: list[Task] = []
+    steps = 0
     for t in tasks:
         batch.append(t)
-        if len(batch) == size:
+        steps += getattr(t, "size", 1)
+        if steps >= size:
             yield batch
-            batch = []
+            batch, steps = [], 0
     if batch:
         yield batch

@@ -2,11 +2,16 @@
 
 :func:`check_grasp` takes a robot scene and one pipeline ``StepResult``, recomputes M
 with ``edges`` (32 by default, close to the elliptic cone MuJoCo simulates), builds
-the simulation (:func:`graspsim.physics.scene.hand_scene`), settles it, searches
+the simulation (:func:`graspsim.physics.scene.hand_scene`) once per finger
+controller (``"force"``, the default, and/or ``"servo"``), settles it and searches
 the breaking push at the fatal spot along the fatal direction
-(:func:`graspsim.physics.search.breaking_push`) and, to tell the causes of a
-disagreement apart, solves the fatal push's LP with the joint-torque bounds
-(:mod:`graspsim.physics.torque_bound`).
+(:func:`graspsim.physics.search.breaking_push`).
+
+The reference the breaking push is compared with: the fatal push's LP with the
+normal AND joint-torque bounds (:mod:`graspsim.physics.torque_bound`) gives
+``rho_torque``; where it lies below ``(1 - bound_tol) M`` the joint torques bind
+the tangential forces and no hand within its torque limits can resist M, so the
+reference is ``rho_torque`` (``bound = "torque"``), else M (``bound = "M"``).
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from graspsim.errors import InvalidInputError
 from graspsim.physics.harness import Settled, settle
 from graspsim.physics.scene import hand_scene
 from graspsim.physics.search import BreakingPush, breaking_push
@@ -28,29 +34,55 @@ CORNER_ANGLE = np.radians(30.0)
 
 
 @dataclass(frozen=True)
+class ControllerRun:
+    """One controller's simulation of a grasp: controller name, the settled state, the
+    breaking-push search (in units of the check's reference). rho_settled : [N] the fatal
+    push's LP (normal bounds F_i) for the contacts as they are after the settle (where the
+    tips really touch, object frame), nan when a tip does not touch: how far the simulated
+    contacts differ from the measured ones."""
+
+    controller: str
+    settled: Settled
+    search: BreakingPush
+    rho_settled: float = float("nan")
+
+
+@dataclass(frozen=True)
 class GraspCheck:
     """One grasp checked.
 
-    measure : [N] M with ``edges``. force_closure. search : BreakingPush or None (not
-    force closure). settled : Settled or None. rho_torque : [N] the fatal push's LP
+    measure : [N] M with ``edges``. force_closure. rho_torque : [N] the fatal push's LP
     with normal AND joint-torque bounds (torque-limited fingers); rho_normal : [N] the
-    same LP with the normal bounds only (equals M). corner : the fatal spot lies on a
-    sharp edge or corner. mass : [kg]. collision : "hull" or "patches".
+    same LP with the normal bounds only (equals M). bound : "M" or "torque", which one
+    is the reference; reference : [N] its value. runs : one ControllerRun per controller
+    (empty when not force closure). corner : the fatal spot lies on a sharp edge or
+    corner. mass : [kg]. collision : "hull" or "patches".
     """
 
     measure: float
     force_closure: bool
-    search: BreakingPush | None
-    settled: Settled | None
     rho_torque: float
     rho_normal: float
     corner: bool
     mass: float
     collision: str
+    bound: str = ""
+    reference: float = float("nan")
+    runs: tuple[ControllerRun, ...] = ()
+
+    @property
+    def search(self) -> BreakingPush | None:
+        """The first controller's search (None when not force closure)."""
+        return self.runs[0].search if self.runs else None
+
+    @property
+    def settled(self) -> Settled | None:
+        """The first controller's settled state."""
+        return self.runs[0].settled if self.runs else None
 
     @property
     def ratio(self) -> float:
-        """breaking push / M (nan without a search)."""
+        """breaking push / reference of the first controller (nan without a search)."""
         return float("nan") if self.search is None else self.search.ratio
 
 
@@ -64,16 +96,47 @@ def fatal_is_corner(mesh, point: np.ndarray, face: int) -> bool:
     return bool(np.arccos(cos).max() > CORNER_ANGLE)
 
 
+def applicable_reference(measure: float, rho_torque: float, tol: float) -> tuple[str, float]:
+    """("torque", rho_torque) where the joint-torque bound binds (``rho_torque < (1 - tol) M``),
+    else ("M", M): the push a hand within its torque limits can at best resist."""
+    if np.isfinite(rho_torque) and rho_torque < (1.0 - tol) * measure:
+        return "torque", float(rho_torque)
+    return "M", float(measure)
+
+
+def _settled_rho(sim, contacts, point, u, edges: int) -> float:
+    """The fatal push's LP for the contacts where the tips touch after the settle."""
+    from graspsim import Contact
+    from graspsim.physics.controller import touch_points
+
+    P, N, touching = touch_points(sim)
+    if not touching.all():
+        return float("nan")
+    d, b = sim.data, sim.object_body
+    R, x = d.xmat[b].reshape(3, 3), d.xpos[b]
+    now = [Contact(R.T @ (P[i] - x), R.T @ N[i], c.friction, c.max_force) for i, c in enumerate(contacts)]
+    return resist(now, point, u, edges=edges)
+
+
 def check_grasp(robot, result, friction: float, settings: SimSettings | None = None, *,
-                edges: int = 32, tol: float = 0.02) -> GraspCheck:
-    """Check ``result`` (graspsim.robot.StepResult of ``robot``, a Robot with an object)."""
+                edges: int = 32, tol: float = 0.02, controllers=None) -> GraspCheck:
+    """Check ``result`` (graspsim.robot.StepResult of ``robot``, a Robot with an object).
+
+    controllers : names (see graspsim.physics.settings.CONTROLLERS), default
+    ``(settings.controller,)``; each gets its own scene, settle and search.
+    """
     from graspsim import grasp_quality
+    from graspsim.physics.settings import CONTROLLERS
 
     s = settings or SimSettings()
+    names = tuple(controllers) if controllers is not None else (s.controller,)
+    bad = [c for c in names if c not in CONTROLLERS]
+    if bad or not names:
+        raise InvalidInputError(f"controllers must be a non-empty list of {CONTROLLERS}, got {names!r}")
     contacts = list(result.contacts)
     q = grasp_quality(robot.ows, contacts, edges=edges, surface_tol=float("inf"))
     if not q.force_closure or q.fatal is None or len(contacts) < 3:
-        return GraspCheck(float(q.value), False, None, None, float("nan"), float("nan"), False, float("nan"), "")
+        return GraspCheck(float(q.value), False, float("nan"), float("nan"), False, float("nan"), "")
     M = float(q.value)
     u = np.asarray(q.fatal.force, float) / M
     point = np.asarray(q.fatal.point, float)
@@ -88,8 +151,17 @@ def check_grasp(robot, result, friction: float, settings: SimSettings | None = N
     hi = [f.torque_high for f in robot.fingers]
     rho_n = resist(contacts, point, u, edges=edges)
     rho_t = resist(contacts, point, u, edges=edges, jacobians=jac, torque_low=lo, torque_high=hi, rotation=R)
-    sim = hand_scene(robot, result.q, result.finger_forces, np.array([c.point for c in contacts]), friction, s)
-    st = settle(sim, s)
-    search = breaking_push(sim, st, point, u, M, s, tol=tol)
-    return GraspCheck(M, True, search, st, rho_t, rho_n, fatal_is_corner(robot.mesh, point, int(q.fatal.face)),
-                      float(sim.info["mass"]), sim.collision)
+    bound, ref = applicable_reference(M, rho_t, s.bound_tol)
+    runs, sim = [], None
+    for name in names:
+        sc = s.with_(controller=name)
+        sim = hand_scene(robot, result.q, result.finger_forces, contacts, friction, sc)
+        st = settle(sim, sc)
+        rho_s = _settled_rho(sim, contacts, point, u, edges)
+        if ref > 0:
+            search = breaking_push(sim, st, point, u, ref, sc, tol=tol)
+        else:  # the torque limits leave no resistance at all: nothing to probe
+            search = BreakingPush(0.0, 0.0, float("inf"), 0.0, float("nan"), False, True, True, ())
+        runs.append(ControllerRun(name, st, search, rho_s))
+    return GraspCheck(M, True, rho_t, rho_n, fatal_is_corner(robot.mesh, point, int(q.fatal.face)),
+                      float(sim.info["mass"]), sim.collision, bound, float(ref), tuple(runs))

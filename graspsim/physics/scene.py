@@ -5,13 +5,15 @@ Two kinds of scene, one :class:`SimScene` type:
 * :func:`hand_scene`: the project's arm + hand (``graspsim.robot``) at an IK pose.
   The arm is held still by folding each arm joint's angle into its body's
   orientation and deleting the joint (the hand's base is then welded to the world
-  where IK put it); each finger joint's motor becomes a position servo with the
-  same force range (the joint's torque limit), so the finger presses with anything
-  from 0 up to what its torques allow.
+  where IK put it). With ``SimSettings.controller = "force"`` (default) each finger
+  joint keeps its torque motor (ctrlrange = forcerange = the joint's torque limit),
+  driven by :class:`graspsim.physics.controller.ForceController`; with ``"servo"``
+  each motor becomes a position servo with the same force range, so the finger
+  presses with anything from 0 up to what its torques allow.
 * :func:`point_finger_scene`: spherical fingertips on slide joints along the
-  contact normals, each a position servo with force range ``[-F_i, F_i]`` [N]:
-  exactly the bounded a-GWS's finger (normal force 0..F_i, friction cone), the
-  hand-checkable reference.
+  contact normals, force range ``[-F_i, F_i]`` [N] (a force motor or a position
+  servo): exactly the bounded a-GWS's finger (normal force 0..F_i, friction cone),
+  the hand-checkable reference.
 
 In both the object is a free body (mass and inertia from the mesh with
 ``SimSettings.density``), frames: the object's body frame is the mesh frame.
@@ -30,6 +32,8 @@ from graspsim.physics.settings import SimSettings
 OBJECT = "object"
 #: collision bits: finger/palm geoms have contype 2, arm geoms 4 (see models/arm_hand.xml)
 OBJECT_CONAFFINITY = 6
+#: collision bit of the fingertips in collision mode "surface" (they touch only the exact pieces)
+TIP_CONTYPE = 8
 
 
 @dataclass
@@ -41,6 +45,9 @@ class SimScene:
     servo set points after the squeeze offset. finger_geoms : geom id -> finger number
     (0 for palm/arm). tip_geoms : ids of the fingertip spheres. object_geoms : ids.
     mesh : the object's trimesh (object frame, metres). collision : "hull" or "patches".
+    fingers : one :class:`graspsim.physics.controller.FingerPlant` per finger.
+    controller : "force" (torque motors) or "servo" (position servos).
+    info : "mass" [kg], "qpos0", "friction".
     """
 
     model: mujoco.MjModel
@@ -54,6 +61,8 @@ class SimScene:
     mesh: object
     collision: str
     info: dict = field(default_factory=dict)
+    fingers: tuple = ()
+    controller: str = "servo"
 
     def reset(self) -> None:
         """Back to the initial state (``info["qpos0"]``, at rest), set points applied."""
@@ -96,16 +105,27 @@ def add_free_object(spec: mujoco.MjSpec, mesh, pose, friction: float, s: SimSett
     """Add the object as a free body to ``spec``; returns the collision mode used.
 
     mesh : trimesh.Trimesh, metres (object frame). pose : (R (3, 3), t (3,)) object ->
-    world. contacts : (n, 3) contact points, object frame (needed for "patches").
+    world. contacts : (n, 3) contact points, object frame (needed for "patches" and
+    "surface").
+
+    Collision geometry (``s.collision``; docs/collision.md): "hull" one mesh geom (MuJoCo
+    collides its convex hull: exact for a convex object); "patches" one convex patch of
+    the surface around each contact (bridges concavities); "surface" (what "auto" picks
+    for a non-convex mesh): the fingertips touch exact convex pieces of the mesh around
+    each contact (:func:`graspsim.physics.patches.exact_pieces`, their outer faces are
+    the mesh's faces) and nothing else, while finger links, palm and arm collide with the
+    object's convex decomposition (:mod:`graspsim.physics.decomposition`; its convex hull
+    when no decomposition can be had). For that split the tip geoms ``tip*_geom`` already
+    in ``spec`` get contype TIP_CONTYPE.
     """
-    from graspsim.physics.patches import surface_patches
+    from graspsim.physics.patches import exact_pieces, surface_patches
 
     R, t = pose
     mode = s.collision
     if mode == "auto":
-        mode = "hull" if mesh.is_convex else "patches"
-    if mode == "patches" and contacts is None:
-        raise InvalidInputError("collision='patches' needs the contact points")
+        mode = "hull" if mesh.is_convex else "surface"
+    if mode in ("patches", "surface") and contacts is None:
+        raise InvalidInputError(f"collision={mode!r} needs the contact points")
     body = spec.worldbody.add_body()
     body.name = OBJECT
     body.pos = np.asarray(t, float)
@@ -122,8 +142,21 @@ def add_free_object(spec: mujoco.MjSpec, mesh, pose, friction: float, s: SimSett
     body.mass = float(mp.mass)
     body.ipos = np.asarray(mp.center_mass, float)
     body.fullinertia = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
-    pieces = [np.asarray(mesh.vertices, float)] if mode == "hull" else surface_patches(mesh, contacts, s.patch_radius)
-    for k, verts in enumerate(pieces):
+    if mode == "hull":
+        pieces = [(np.asarray(mesh.vertices, float), OBJECT_CONAFFINITY)]
+    elif mode == "patches":
+        pieces = [(v, OBJECT_CONAFFINITY) for v in surface_patches(mesh, contacts, s.patch_radius)]
+    else:
+        from graspsim.physics.decomposition import decomposition
+
+        for g in spec.geoms:  # fingertips see only the exact pieces
+            if g.name.startswith("tip") and g.name.endswith("_geom"):
+                g.contype = TIP_CONTYPE
+        dec = decomposition(mesh)
+        bulk = list(dec.pieces) if dec is not None else [np.asarray(mesh.vertices, float)]
+        pieces = [(v, OBJECT_CONAFFINITY) for v in bulk]
+        pieces += [(v, TIP_CONTYPE) for v in exact_pieces(mesh, contacts)]
+    for k, (verts, affinity) in enumerate(pieces):
         m = spec.add_mesh()
         m.name = f"{OBJECT}_{k}"
         m.uservert = verts.ravel().tolist()
@@ -133,7 +166,7 @@ def add_free_object(spec: mujoco.MjSpec, mesh, pose, friction: float, s: SimSett
         g.type = mujoco.mjtGeom.mjGEOM_MESH
         g.meshname = m.name
         g.contype = 0
-        g.conaffinity = OBJECT_CONAFFINITY
+        g.conaffinity = affinity
         g.mass = 0.0
         g.density = 0.0
         g.rgba = [0.3, 0.55, 0.9, 0.6]
@@ -147,12 +180,17 @@ def hand_scene(robot, q: np.ndarray, finger_forces, contacts, friction: float,
 
     robot : graspsim.robot.Robot with an object (``robot.mesh``, ``robot.object_pose``).
     q : (nq,) float [rad] from IK. finger_forces : the step's per-finger
-    ``FingerForce`` (torques at F_i set the squeeze). contacts : (3, 3) contact points,
-    object frame [m]. friction : mu.
+    ``FingerForce`` (F_i, and for the servo its torques set the squeeze). contacts :
+    one ``graspsim.Contact`` per finger (object frame; the force controller's planned
+    normals), or for the servo only (3, 3) contact points [m]. friction : mu.
     """
     from graspsim.robot.model import ARM_JOINTS, FINGER_JOINTS, FINGERS, load_spec
 
     s = settings or SimSettings()
+    has_normals = all(hasattr(c, "normal") for c in contacts)
+    if s.controller == "force" and not (has_normals and len(contacts) == len(FINGERS)):
+        raise InvalidInputError("the force controller needs one graspsim.Contact (point and normal) per finger")
+    points = np.array([np.asarray(c.point, float) if has_normals else np.asarray(c, float) for c in contacts])
     if robot.mesh is None:
         raise RobotError("hand_scene needs a robot with an object (robot.with_object)")
     q = np.asarray(q, float)
@@ -179,24 +217,38 @@ def hand_scene(robot, q: np.ndarray, finger_forces, contacts, friction: float,
             targets[name] = q[qadr[name]] + s.squeeze * float(ff.torques[k]) / s.kp
     for act in spec.actuators:
         if act.target in targets:
-            act.set_to_position(kp=s.kp, kv=s.kv)
-            act.ctrllimited = False
+            if s.controller == "servo":
+                act.set_to_position(kp=s.kp, kv=s.kv)
+                act.ctrllimited = False
+            else:  # torque motor: ctrl = torque / gear within the torque limit
+                act.set_to_motor()
+                gear = float(act.gear[0])
+                act.ctrllimited = True
+                act.ctrlrange = [float(act.forcerange[0]) / gear, float(act.forcerange[1]) / gear]
+                targets[act.target] = 0.0
     for g in spec.geoms:
         if g.contype != 0:
             _contact_params(g, friction, s)
-    mode = add_free_object(spec, robot.mesh, robot.object_pose, friction, s, contacts)
+    mode = add_free_object(spec, robot.mesh, robot.object_pose, friction, s, points)
     finger_q = {name: q[qadr[name]] for name in targets}
-    return _finish(spec, finger_q, targets, mode, robot.mesh, s, palm="palm")
+    plan = []
+    for k, i in enumerate(FINGERS):
+        c = contacts[k] if has_normals and len(contacts) == len(FINGERS) else None
+        plan.append((f"f{i}_", f"tip{i}_geom", 0.0 if c is None else float(c.max_force), c))
+    return _finish(spec, finger_q, targets, mode, robot.mesh, s, palm="palm", plan=plan, friction=friction)
 
 
 def point_finger_scene(mesh, contacts, settings: SimSettings | None = None, tip_radius: float = 0.005,
-                       pose=None, stroke: float = 0.02) -> SimScene:
+                       pose=None, stroke: float = 0.02, stops=()) -> SimScene:
     """Spherical fingertips on slide joints along each contact's normal.
 
     mesh : trimesh.Trimesh [m]. contacts : sequence of graspsim.Contact (object frame):
-    point, outward normal, friction, max_force F_i. Finger i is a position servo with
-    force range [-F_i, F_i] along -n_i whose set point lies ``squeeze x F_i / kp``
-    inside the surface (here kp [N/m]). pose : object -> world, default identity;
+    point, outward normal, friction, max_force F_i. Finger i pushes along -n_i with
+    force range [-F_i, F_i]: a force motor (``controller="force"``) or a position servo
+    whose set point lies ``squeeze x F_i / kp`` inside the surface (here kp [N/m]).
+    pose : object -> world, default identity; stops : static boxes ``(centre (3,), half
+    sizes (3,))`` [m, world] the object collides with (a mechanical stop, e.g. to test the
+    hold test with a slip that re-grips);
     the reference frame for displacements is the world (the fingers' base).
     """
     s = settings or SimSettings()
@@ -237,15 +289,57 @@ def point_finger_scene(mesh, contacts, settings: SimSettings | None = None, tip_
         a.name = f"f{i}"
         a.target = j.name
         a.trntype = mujoco.mjtTrn.mjTRN_JOINT
-        a.set_to_position(kp=s.kp, kv=s.kv)
+        if s.controller == "servo":
+            a.set_to_position(kp=s.kp, kv=s.kv)
+            targets[j.name] = stroke + s.squeeze * float(c.max_force) / s.kp
+        else:
+            a.set_to_motor()
+            a.ctrllimited = True
+            a.ctrlrange = [-float(c.max_force), float(c.max_force)]
+            targets[j.name] = 0.0
         a.forcelimited = True
         a.forcerange = [-float(c.max_force), float(c.max_force)]
-        targets[j.name] = stroke + s.squeeze * float(c.max_force) / s.kp
+    for k, (centre, half) in enumerate(stops):
+        g = spec.worldbody.add_geom()
+        g.name = f"stop{k}"
+        g.type = mujoco.mjtGeom.mjGEOM_BOX
+        g.pos = np.asarray(centre, float)
+        g.size = np.asarray(half, float)
+        g.contype = 2
+        g.conaffinity = 0
+        _contact_params(g, mu, s)
     mode = add_free_object(spec, mesh, (R, t), mu, s, np.array([c.point for c in contacts]))
-    return _finish(spec, {f"f{i}": stroke for i in range(1, len(contacts) + 1)}, targets, mode, mesh, s, palm=None)
+    plan = [(f"f{i}", f"tip{i}_geom", float(c.max_force), c) for i, c in enumerate(contacts, start=1)]
+    return _finish(spec, {f"f{i}": stroke for i in range(1, len(contacts) + 1)}, targets, mode, mesh, s, palm=None,
+                   plan=plan, friction=mu)
 
 
-def _finish(spec, finger_q: dict, targets: dict, mode: str, mesh, s: SimSettings, palm: str | None) -> SimScene:
+def _plants(model: mujoco.MjModel, plan) -> tuple:
+    """FingerPlant per (joint name prefix, tip geom name, F_i, Contact or None): the finger's
+    joints are named ``prefix`` + anything when the prefix ends in "_", else exactly ``prefix``."""
+    from graspsim.physics.controller import FingerPlant
+
+    def mine(name: str, prefix: str) -> bool:
+        return name.startswith(prefix) if prefix.endswith("_") else name == prefix
+
+    out = []
+    for num, (prefix, tip, fmax, c) in enumerate(plan, start=1):
+        acts = [a for a in range(model.nu) if mine(model.joint(model.actuator_trnid[a, 0]).name, prefix)]
+        joints = [int(model.actuator_trnid[a, 0]) for a in acts]
+        gear = np.array([model.actuator_gear[a, 0] for a in acts], float)
+        fr = np.array([model.actuator_forcerange[a] for a in acts], float).reshape(-1, 2)
+        g = model.geom(tip).id
+        out.append(FingerPlant(
+            number=num, dofs=np.array([model.jnt_dofadr[j] for j in joints], int), actuators=np.array(acts, int),
+            gear=gear, tip_geom=g, tip_body=int(model.geom_bodyid[g]), tip_radius=float(model.geom_size[g, 0]),
+            torque_low=fr[:, 0] * gear, torque_high=fr[:, 1] * gear, max_force=fmax,
+            point=np.zeros(3) if c is None else np.asarray(c.point, float),
+            normal=np.array([0.0, 0.0, 1.0]) if c is None else np.asarray(c.normal, float)))
+    return tuple(out)
+
+
+def _finish(spec, finger_q: dict, targets: dict, mode: str, mesh, s: SimSettings, palm: str | None,
+            plan=(), friction: float = 0.0) -> SimScene:
     try:
         model = spec.compile()
     except Exception as exc:
@@ -281,6 +375,8 @@ def _finish(spec, finger_q: dict, targets: dict, mode: str, mesh, s: SimSettings
     objg = tuple(g for g in range(model.ngeom) if model.geom_bodyid[g] == obj)
     palm_site = model.site(palm).id if palm else -1
     scene = SimScene(model, data, obj, palm_site, ctrl, owner, tuple(tips), objg, mesh, mode,
-                     info={"mass": float(model.body_mass[obj]), "qpos0": data.qpos.copy()})
+                     info={"mass": float(model.body_mass[obj]), "qpos0": data.qpos.copy(),
+                           "friction": float(friction)},
+                     fingers=_plants(model, plan), controller=s.controller)
     scene.reset()
     return scene

@@ -1,15 +1,17 @@
 """The breaking push: bisection on k of a push k * M at the fatal spot.
 
 Two probes first (``0.9 M`` and ``1.1 M``, the ones the report counts), then the
-bracket is widened (halving / doubling k) until one push holds and one slips,
+bracket is widened (halving k, or raising it by 25 %) until one push holds and one slips,
 then bisected down to ``tol`` in k. Assumes that a push that slips at k slips at
 every larger k; each probe is recorded, and a held push above a slipped one is
-flagged (``monotone = False``).
+flagged (``monotone = False``). Every probe is held for :func:`resolving_hold`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import numpy as np
 
 from graspsim.physics.harness import PushOutcome, Settled, push
 from graspsim.physics.scene import SimScene
@@ -25,6 +27,7 @@ class BreakingPush:
     breaking push estimate ``(k_hold + k_slip) / 2 * M`` (k_hold * M when nothing
     slipped, 0 when nothing held). ratio : force / M. held_09, slipped_11 : the two
     probes. monotone : no probe held above one that slipped. probes : (k, outcome).
+    hold_s : [s] how long each probe was held.
     """
 
     measure: float
@@ -36,6 +39,33 @@ class BreakingPush:
     slipped_11: bool
     monotone: bool
     probes: tuple[tuple[float, PushOutcome], ...]
+    hold_s: float = float("nan")
+
+
+def resolving_hold(mass: float, unit: float, settings: SimSettings) -> float:
+    """Hold time [s] of a probe: at least ``settings.hold_s``, and long enough that an
+    unbalanced force ``settings.resolution x unit`` [N] on the free object of ``mass`` [kg]
+    (slowed by the force controller's linear object damper) moves it by
+    ``4 x slip_distance``; at most ``settings.max_hold_s``."""
+    if settings.resolution <= 0 or unit <= 0 or mass <= 0:
+        return settings.hold_s
+    df = settings.resolution * unit
+    c = settings.object_damping[0] if settings.controller == "force" and settings.damp_push else 0.0
+    target = 4.0 * settings.slip_distance
+
+    def moved(t: float) -> float:
+        if c <= 0:
+            return 0.5 * df / mass * t * t
+        tau = mass / c
+        return df / c * (t - tau * (1.0 - np.exp(-t / tau)))
+
+    lo, hi = 0.0, settings.max_hold_s
+    if moved(hi) < target:
+        return settings.max_hold_s
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if moved(mid) < target else (lo, mid)
+    return float(min(max(settings.hold_s, hi), settings.max_hold_s))
 
 
 def breaking_push(scene: SimScene, settled: Settled, point, direction, measure: float,
@@ -44,6 +74,8 @@ def breaking_push(scene: SimScene, settled: Settled, point, direction, measure: 
     """Search the breaking push at ``point`` along ``direction`` (object frame) in units
     of ``measure`` [N] > 0."""
     probes: dict[float, PushOutcome] = {}
+    hold = resolving_hold(float(scene.info.get("mass", 0.0)), float(measure), settings)
+    settings = settings.with_(hold_s=hold)
 
     def probe(k: float) -> bool:
         if k not in probes:
@@ -63,7 +95,7 @@ def breaking_push(scene: SimScene, settled: Settled, point, direction, measure: 
             hi = min(hi, k)
     k = 1.1
     while hi == float("inf") and k < k_max:
-        k *= 2
+        k *= 1.25  # a grasp that beats its reference usually does so by little
         if probe(k):
             lo = max(lo, k)
         else:
@@ -87,5 +119,5 @@ def breaking_push(scene: SimScene, settled: Settled, point, direction, measure: 
     return BreakingPush(
         measure=float(measure), k_hold=float(lo), k_slip=float(hi), force=ratio * measure, ratio=ratio,
         held_09=held_09, slipped_11=slipped_11, monotone=monotone,
-        probes=tuple(sorted(probes.items())),
+        probes=tuple(sorted(probes.items())), hold_s=hold,
     )

@@ -7,6 +7,7 @@ newtons. 2D: the polygon's edges coloured the same way.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -38,10 +39,11 @@ def draw_map(path: str | Path, ows, values: np.ndarray, title: str, measure: flo
     verts, faces = np.asarray(ows.vertices, float), np.asarray(ows.face_vertices)
     size = float(ows.size)
     scale = 0.4 * size / max([np.linalg.norm(f) for _, f in pushes] or [1.0])
+    push_label = "fatal push (M at the fatal spot)" if force_closure else "helping pushes (where to push)"
     if ows.dim == 3:
         from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-        ax = fig.add_subplot(projection="3d")
+        ax = fig.add_subplot(projection="3d", computed_zorder=False)  # arrows and contacts drawn over the mesh
         per_face = np.nanmean(np.where(ok, v, np.nan)[faces], axis=1) if ok.any() else np.full(len(faces), np.nan)
         keep = np.linspace(0, len(faces) - 1, min(len(faces), MAX_FACES)).astype(int)
         # lo and hi appended so the faces share the vertex map's normalisation
@@ -52,11 +54,11 @@ def draw_map(path: str | Path, ows, values: np.ndarray, title: str, measure: flo
         ax.set(xlim=(c[0] - r, c[0] + r), ylim=(c[1] - r, c[1] + r), zlim=(c[2] - r, c[2] + r),
                xlabel="x [m]", ylabel="y [m]", zlabel="z [m]")
         ax.set_box_aspect((1, 1, 1))
-        for p, f in pushes:
+        for k, (p, f) in enumerate(pushes):
             o = np.asarray(p) - scale * np.asarray(f)
-            ax.quiver(*o, *(scale * np.asarray(f)), color="magenta", linewidth=2)
+            ax.quiver(*o, *(scale * np.asarray(f)), color="magenta", linewidth=2, label=None if k else push_label)
         if contacts is not None and len(contacts):
-            ax.scatter(*np.asarray(contacts)[:, :3].T, color="limegreen", s=30, depthshade=False)
+            ax.scatter(*np.asarray(contacts)[:, :3].T, color="limegreen", s=30, depthshade=False, label="contacts")
     else:
         from matplotlib.collections import LineCollection
 
@@ -69,14 +71,18 @@ def draw_map(path: str | Path, ows, values: np.ndarray, title: str, measure: flo
             o = np.asarray(p) - scale * np.asarray(f)
             ax.annotate("", xy=p, xytext=o, arrowprops=dict(color="magenta", width=1.5))
             ax.update_datalim([o[:2]])
+        if len(pushes):  # a legend entry for the arrows (annotations have none)
+            ax.plot([], [], color="magenta", lw=2, label=push_label)
         ax.autoscale_view()
         if contacts is not None and len(contacts):
-            ax.scatter(*np.asarray(contacts)[:, :2].T, color="limegreen", s=30, zorder=3)
+            ax.scatter(*np.asarray(contacts)[:, :2].T, color="limegreen", s=30, zorder=3, label="contacts")
     ramp = blue_red(np.linspace(0.0, 1.0, 256)) / 255.0
     sm = ScalarMappable(Normalize(lo, hi if hi > lo else lo + 1e-12), ListedColormap(ramp))
     fig.colorbar(sm, ax=ax, shrink=0.7, label="resistible push [N] (red weak, blue strong)")
     kind = "force closure" if force_closure else "not force closure"
-    ax.set_title(f"{title}\nM = {measure:+.4g} N ({kind})", fontsize=10)
+    if ax.get_legend_handles_labels()[1]:  # below the axes, where it hides nothing
+        fig.legend(*ax.get_legend_handles_labels(), loc="lower center", ncols=2, fontsize=8, frameon=False)
+    fig.suptitle(f"{textwrap.fill(title, 72)}\nM = {measure:+.4g} N ({kind})", fontsize=10)  # wrapped: never cut
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
     return path

@@ -41,6 +41,10 @@ PLOT_M = "plots/measure"
 PLOT_MAP_MIN, PLOT_MAP_MAX = "plots/map/min", "plots/map/max"
 PLOT_F = "plots/force/F{}"
 PLOT_RES = "plots/ik_residual/tip{}"
+#: seconds the end of a live recording waits for the viewer to take what is left [s]
+FLUSH_TIMEOUT_S = 30.0
+#: the per-step columns (series, vertex colours, robot transforms) are sent every this many seconds [s]
+COLUMNS_EVERY_S = 0.5
 
 _SAFE = re.compile(r"[^A-Za-z0-9_\-]")
 
@@ -60,24 +64,73 @@ def blueprint() -> rrb.Blueprint:
     ))
 
 
+class Columns:
+    """Per-step values of a few entities, sent together with ``send_columns`` (one call per entity).
+
+    ``add(path, kind, times, value)`` buffers one row at the timeline values ``times``
+    (``{timeline: int}``); ``send(rec)`` sends and clears the buffer. Kinds: ``scalar``
+    (float), ``vertex_colors`` / ``strip_colors`` ((n, 4) uint8, one row per step), ``pose``
+    ((t (3,), R (3, 3))).
+    """
+
+    def __init__(self) -> None:
+        self.rows: dict[str, tuple[str, list[dict], list]] = {}
+
+    def add(self, path: str, kind: str, times: dict, value) -> None:
+        entry = self.rows.setdefault(path, (kind, [], []))
+        entry[1].append(times)
+        entry[2].append(value)
+
+    def send(self, rec) -> None:
+        for path, (kind, times, values) in self.rows.items():
+            names = list(times[0])
+            index = [rr.TimeColumn(n, sequence=[t[n] for t in times]) for n in names]
+            if kind == "scalar":
+                cols = rr.Scalars.columns(scalars=np.asarray(values, float))
+            elif kind == "pose":
+                cols = rr.Transform3D.columns(translation=np.array([v[0] for v in values], float),
+                                              mat3x3=np.array([v[1] for v in values], float))
+            else:
+                lengths = [len(v) for v in values]
+                flat = np.concatenate(values)
+                cols = (rr.Mesh3D.columns(vertex_colors=flat) if kind == "vertex_colors"
+                        else rr.LineStrips3D.columns(colors=flat)).partition(lengths)
+            rec.send_columns(path, indexes=index, columns=cols)
+        self.rows.clear()
+
+
 class Recorder:
     """Writes one ``.rrd`` file for a sweep (the runner's ``recorder=``).
 
-    path : the ``.rrd`` file. png : the PNG of the coloured object at the last step
-    (default ``path`` with suffix ``.png``; False for none). compute_map : compute the
-    resistibility map when the step did not hand one over (about 100 ms for a 10k-face mesh).
+    path : the ``.rrd`` file (None: no file, e.g. a live stream only). png : the PNG of the
+    coloured object at the last step (default ``path`` with suffix ``.png``; False for none).
+    compute_map : compute the resistibility map when the step did not hand one over.
+    stream : a rerun gRPC URL (``rerun+http://HOST:PORT/proxy``, see :mod:`graspsim.record.live`)
+    to stream to live, beside the file: one recording, two sinks.
     """
 
-    def __init__(self, path: str | Path, *, png: str | Path | bool | None = None, compute_map: bool = True,
-                 name: str | None = None) -> None:
-        self.path = Path(path)
-        self.png = None if png is False else (self.path.with_suffix(".png") if png in (None, True) else Path(png))
+    def __init__(self, path: str | Path | None, *, png: str | Path | bool | None = None, compute_map: bool = True,
+                 name: str | None = None, stream: str | None = None) -> None:
+        if path is None and stream is None:
+            raise ValueError("Recorder needs a path, a stream, or both")
+        self.path = Path(path) if path is not None else None
+        self.stream = stream
+        if png is False or (self.path is None and png in (None, True)):
+            self.png = None
+        else:
+            self.png = self.path.with_suffix(".png") if png in (None, True) else Path(png)
         self.compute_map = compute_map
         self.name = name
         self.rec: rr.RecordingStream | None = None
         self.steps = 0
         self.log_time_s = 0.0      # time spent logging, map computation excluded [s]
         self.map_time_s = 0.0      # time spent computing maps [s]
+        self.end_time_s = 0.0      # time spent in end(): the last columns, the flush, the PNG [s]
+        self._columns = Columns()
+        self._sent_at = 0.0
+        self._times: dict[str, int] = {}
+        self._poses: dict[str, tuple[np.ndarray, np.ndarray]] = {}   # last pose logged per robot geom
+        self._warm = None
         self.last_colors: np.ndarray | None = None   # (V, 4) or (F, 4) uint8 of the last step
         self._units: dict[str, str | None] = {}
         self._scale: float | None = None
@@ -88,19 +141,24 @@ class Recorder:
         self._n_series: dict[str, int] = {}
         self._size = 0.1
         self._scenario = self._step = None
-        self._title = self.path.stem
+        self._title = self.path.stem if self.path is not None else APP_ID
 
     # ------------------------------------------------------------------ protocol
     def begin(self, scenario, step=None) -> None:
         """Open the file and log what is static (series styles, the layout)."""
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        sinks = []
+        if self.path is not None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            sinks.append(rr.FileSink(self.path))
+        if self.stream is not None:
+            sinks.append(rr.GrpcSink(self.stream))
         self.rec = rr.RecordingStream(APP_ID, recording_id=None)
-        self.rec.save(self.path, default_blueprint=blueprint())
-        self.rec.send_recording_name(self.name or getattr(scenario, "name", None) or self.path.stem)
+        self.rec.set_sinks(*sinks, default_blueprint=blueprint())
+        self.rec.send_recording_name(self.name or getattr(scenario, "name", None) or self._title)
         self._scenario, self._step = scenario, step
         self._units = {n: scenario.sweep.unit(n) for n in scenario.sweep.names} if scenario is not None else {}
         self._edges = int(scenario.measure.edges) if scenario is not None else 8
-        self._title = getattr(scenario, "title", None) or self.path.stem
+        self._title = getattr(scenario, "title", None) or self._title
         self.rec.log(PLOT_M, rr.SeriesLines(names="M [N]", colors=[[40, 40, 40]], widths=2), static=True)
         self.rec.log(PLOT_MAP_MIN, rr.SeriesLines(names="map min [N]", colors=[[220, 30, 30]]), static=True)
         self.rec.log(PLOT_MAP_MAX, rr.SeriesLines(names="map max [N]", colors=[[30, 30, 220]]), static=True)
@@ -112,12 +170,14 @@ class Recorder:
             raise RuntimeError("Recorder.log_step called before begin()")
         t0 = time.perf_counter()
         rec = self.rec
-        rec.set_time("step", sequence=int(index))
+        self._times = {"step": int(index)}
         for n, v in params.items():
-            rec.set_time(timeline_name(n, self._units.get(n)), sequence=int(round(1e6 * float(v))))
+            self._times[timeline_name(n, self._units.get(n))] = int(round(1e6 * float(v)))
+        for n, v in self._times.items():
+            rec.set_time(n, sequence=v)
         m = row.get("measure")
         if m is not None:
-            rec.log(PLOT_M, rr.Scalars(float(m)))
+            self._scalar(PLOT_M, float(m))
         if extra is None and self._step is not None:
             from graspsim.record.adapters import state_from_row
 
@@ -127,21 +187,35 @@ class Recorder:
         if state is not None and state.ows is not None:
             map_s = self._log_state(index, params, state)
         self.steps += 1
+        if time.perf_counter() - self._sent_at >= COLUMNS_EVERY_S:
+            self._send_columns()
         self.map_time_s += map_s
         self.log_time_s += time.perf_counter() - t0 - map_s
+
+    def _scalar(self, path: str, value: float) -> None:
+        self._columns.add(path, "scalar", self._times, value)
+
+    def _send_columns(self) -> None:
+        self._columns.send(self.rec)
+        self._sent_at = time.perf_counter()
 
     def end(self) -> list[Path]:
         """Flush and close the file; write the PNG. Returns the files written."""
         if self.rec is None:
             return []
-        written = [self.path]
-        self.rec.flush()
-        self.rec.disconnect()
-        self.rec = None
+        t0 = time.perf_counter()
+        written = [self.path] if self.path is not None else []
+        try:
+            self._send_columns()
+            self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S if self.stream is not None else 1e38)
+        finally:
+            self.rec.disconnect()
+            self.rec = None
         if self.png is not None and self._png_state is not None:
             from graspsim.record.png import draw_map
 
             written.append(draw_map(self.png, **self._png_state))
+        self.end_time_s += time.perf_counter() - t0
         return written
 
     # ------------------------------------------------------------------ parts
@@ -152,7 +226,7 @@ class Recorder:
             self._log_object(ows)
         if s.object_pose is not None:
             R, t = s.object_pose
-            rec.log(OBJECT, rr.Transform3D(translation=t, mat3x3=R))
+            self._pose(OBJECT, t, R)
         if s.model is not None:
             self._log_robot(s)
         contacts = s.contacts
@@ -162,13 +236,17 @@ class Recorder:
         r, q, map_s = s.resistibility, s.quality, 0.0
         edges = s.edges or self._edges
         if self.compute_map and contacts and (r is None or q is None):
-            from graspsim import grasp_quality, resistibility
+            from graspsim import grasp_quality
 
             t0 = time.perf_counter()
             if q is None:  # the step did not hand its quality over: needed for the fatal / helping arrows
                 q = grasp_quality(ows, contacts, edges=edges, surface_tol=float("inf"))
-            if r is None:
-                r = resistibility(ows, contacts, edges=edges, surface_tol=float("inf"))
+            if r is None:  # warm-started from the previous step's map (exact, graspsim.record.warm_map)
+                if self._warm is None:
+                    from graspsim.record.warm_map import WarmMap
+
+                    self._warm = WarmMap()
+                r = self._warm(ows, contacts, edges=edges)
             map_s = time.perf_counter() - t0
         measure = float(q.value) if q is not None else float("nan")
         fc = bool(q.force_closure) if q is not None else False
@@ -182,11 +260,11 @@ class Recorder:
             self._png_state.update(pushes=pushes, contacts=geo.as_points(contacts, "point"))
         for i, f in enumerate(forces, start=1):
             self._series(PLOT_F.format(i), f"F{i} [N]")
-            rec.log(PLOT_F.format(i), rr.Scalars(float(f)))
+            self._scalar(PLOT_F.format(i), float(f))
         if s.residuals is not None:
             for i, e in enumerate(s.residuals, start=1):
                 self._series(PLOT_RES.format(i), f"tip {i} residual [m]")
-                rec.log(PLOT_RES.format(i), rr.Scalars(float(e)))
+                self._scalar(PLOT_RES.format(i), float(e))
         return map_s
 
     def _series(self, path: str, name: str) -> None:
@@ -209,16 +287,13 @@ class Recorder:
     def _log_map(self, index, params, r, measure: float, fc: bool, ows) -> None:
         values = r.vertex if ows.dim == 3 else r.face
         colors = geo.segment_colors(values)
-        if ows.dim == 3:
-            self.rec.log(MESH, rr.Mesh3D.from_fields(vertex_colors=colors))
-        else:
-            self.rec.log(MESH, rr.LineStrips3D.from_fields(colors=colors))
+        self._columns.add(MESH, "vertex_colors" if ows.dim == 3 else "strip_colors", self._times, colors)
         self.last_colors = colors
         ok = np.isfinite(values)
         lo = float(values[ok].min()) if ok.any() else float("nan")
         hi = float(values[ok].max()) if ok.any() else float("nan")
-        self.rec.log(PLOT_MAP_MIN, rr.Scalars(lo))
-        self.rec.log(PLOT_MAP_MAX, rr.Scalars(hi))
+        self._scalar(PLOT_MAP_MIN, lo)
+        self._scalar(PLOT_MAP_MAX, hi)
         vmin, vmax = geo.to3(ows.vertices.min(0)), geo.to3(ows.vertices.max(0))
         centers, half, bar_colors, labels = geo.colour_bar(lo, hi, vmin, vmax)
         self.rec.log(BAR, rr.Boxes3D(centers=centers, half_sizes=half, colors=bar_colors, labels=labels,
@@ -234,8 +309,7 @@ class Recorder:
         n = len(ows.vertices) if ows.dim == 3 else len(ows.face_vertices)
         grey = np.full((n, 4), 128, np.uint8)
         grey[:, 3] = 255
-        self.rec.log(MESH, rr.Mesh3D.from_fields(vertex_colors=grey) if ows.dim == 3
-                     else rr.LineStrips3D.from_fields(colors=grey))
+        self._columns.add(MESH, "vertex_colors" if ows.dim == 3 else "strip_colors", self._times, grey)
         why = "no contact carries force at this step" if self.compute_map else "maps are off (compute_map=False)"
         self.rec.log(LEGEND, rr.TextDocument(f"### Step {index}: no resistibility map\n\n{why}.",
                                              media_type=rr.MediaType.MARKDOWN))
@@ -275,8 +349,15 @@ class Recorder:
                 self.rec.log(self._geom_path(g), rr.Mesh3D(vertex_positions=g.vertices, triangle_indices=g.faces,
                                                            albedo_factor=g.color), static=True)
         t, R = geom_poses(s.data, self._geoms)
-        for g, tk, Rk in zip(self._geoms, t, R):
-            self.rec.log(self._geom_path(g), rr.Transform3D(translation=tk, mat3x3=Rk))
+        for g, tk, Rk in zip(self._geoms, t, R):   # only the geoms that moved since they were last logged
+            self._pose(self._geom_path(g), tk, Rk)
+
+    def _pose(self, path: str, t: np.ndarray, R: np.ndarray) -> None:
+        """Log the pose of ``path`` when it differs from the one logged last (transforms hold until changed)."""
+        last = self._poses.get(path)
+        if last is None or not (np.array_equal(last[0], t) and np.array_equal(last[1], R)):
+            self._poses[path] = (np.array(t, float), np.array(R, float))
+            self._columns.add(path, "pose", self._times, self._poses[path])
 
     @staticmethod
     def _geom_path(g) -> str:

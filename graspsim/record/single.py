@@ -7,15 +7,17 @@ from pathlib import Path
 from graspsim.record.recorder import Recorder
 
 
-def record_grasp(path: str | Path, ows, contacts, quality, *, scenario=None, resistibility=None,
-                 edges: int | None = None, png: str | Path | bool | None = None) -> list[Path]:
+def record_grasp(path: str | Path | None, ows, contacts, quality, *, scenario=None, resistibility=None,
+                 edges: int | None = None, png: str | Path | bool | None = None,
+                 stream: str | None = None) -> list[Path]:
     """Write ``path`` (.rrd) holding one step: ``ows``'s object coloured by the map of ``contacts``.
 
     quality : the ``graspsim.Quality`` of the contacts. resistibility : a ready map (else
     computed). png : see :class:`Recorder` (default ``path`` with suffix ``.png``).
+    stream : a rerun gRPC URL to stream the step to live (``path`` None: stream only).
     Returns the files written.
     """
-    rec = Recorder(path, png=png, name=getattr(scenario, "name", None))
+    rec = Recorder(path, png=png, name=getattr(scenario, "name", None), stream=stream)
     rec.begin(scenario)
     state = {"ows": ows, "contacts": tuple(contacts), "quality": quality, "resistibility": resistibility,
              "edges": edges}

@@ -1,9 +1,7 @@
 """Load the arm + hand MJCF and build a scene with an object (``mujoco.MjSpec``).
 
-The default model is ``models/arm_hand.xml`` at the repository root; a copy ships
-inside the package (``graspsim/robot/data/arm_hand.xml``) for non-editable installs
-and is used when the repository file is absent. ``tests/test_robot_model.py``
-checks that the two are identical.
+The default model is ``models/arm_hand.xml`` of the repository, shipped inside the
+wheel too and found through :func:`graspsim.resources.model_path`.
 """
 
 from __future__ import annotations
@@ -14,7 +12,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from graspsim.errors import RobotError
+from graspsim.errors import GraspsimError, RobotError
 from graspsim.robot.pose import as_pose, matrix_to_quat
 
 MODEL_NAME = "arm_hand.xml"
@@ -30,14 +28,13 @@ DEFAULT_OBJECT_POSITION = np.array([0.75, 0.0, 0.55])
 
 
 def default_model_path() -> Path:
-    """The repository's ``models/arm_hand.xml``, else the copy shipped in the package."""
-    repo = Path(__file__).resolve().parents[2] / "models" / MODEL_NAME
-    if repo.is_file():
-        return repo
-    packaged = Path(__file__).resolve().parent / "data" / MODEL_NAME
-    if packaged.is_file():
-        return packaged
-    raise RobotError(f"robot model not found: looked for {repo} and {packaged}")
+    """``models/arm_hand.xml``, from the installed package or the checkout (graspsim.resources)."""
+    from graspsim.resources import model_path
+
+    try:
+        return model_path(MODEL_NAME)
+    except GraspsimError as exc:
+        raise RobotError(f"robot model not found: {exc}") from exc
 
 
 def load_spec(path: str | Path | None = None) -> mujoco.MjSpec:
@@ -57,7 +54,8 @@ def add_object(spec: mujoco.MjSpec, mesh, pose=None, scale: float = 1.0) -> None
     mesh : trimesh.Trimesh or path to any file trimesh reads; vertices times ``scale``
         must be metres. pose : see :func:`graspsim.robot.pose.as_pose`; maps mesh
         coordinates to world; default: translation :data:`DEFAULT_OBJECT_POSITION`.
-    MuJoCo collides with the mesh's convex hull (see docs/robot.md).
+    MuJoCo collides a mesh as its convex hull: a non-convex mesh collides through its
+    convex decomposition (graspsim.physics.decomposition; docs/collision.md).
     """
     from graspsim.meshio import as_trimesh
 
@@ -81,6 +79,24 @@ def add_object(spec: mujoco.MjSpec, mesh, pose=None, scale: float = 1.0) -> None
     geom.contype = 0
     geom.conaffinity = OBJECT_CONAFFINITY
     geom.rgba = [0.3, 0.55, 0.9, 0.6]
+    if not tm.is_convex:  # MuJoCo would collide the hull: collide its convex pieces instead
+        from graspsim.physics.decomposition import decomposition
+
+        dec = decomposition(tm)
+        if dec is not None:
+            geom.conaffinity = 0  # the whole mesh stays as the visual
+            for k, piece in enumerate(dec.pieces):
+                pm = spec.add_mesh()
+                pm.name = f"{OBJECT_NAME}_piece{k}"
+                pm.uservert = (np.asarray(piece, float) * float(scale)).ravel().tolist()
+                pm.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL
+                pg = body.add_geom()
+                pg.name = pm.name
+                pg.type = mujoco.mjtGeom.mjGEOM_MESH
+                pg.meshname = pm.name
+                pg.contype = 0
+                pg.conaffinity = OBJECT_CONAFFINITY
+                pg.rgba = [0.3, 0.55, 0.9, 0.0]  # invisible (recordings draw the mesh)
 
 
 def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:

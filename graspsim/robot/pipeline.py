@@ -24,6 +24,7 @@ from graspsim.robot.model import (
 )
 from graspsim.robot.pose import as_pose
 from graspsim.robot.targets import as_targets
+from graspsim.robot.touch import Touch, fit_touch, index as surface_index, touch_at
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,13 @@ class StepResult:
     (:class:`Penetration`). iterations, converged, unreachable : from IK. singular :
     finger numbers whose F_i is 0 (see graspsim.robot.forces). palm_error : (m, rad).
     time_s : wall time of the step; timings : seconds per stage.
+    fitted : per finger, the :class:`graspsim.robot.touch.Touch` of the tip resting on
+    the mesh near its target (``fit_touch``; the IK's tip target is its centre): the
+    contacts' points and normals are these touches, not the targets; ``error`` /
+    ``angle`` / ``ok`` say how far they are from the targets (docs/collision.md).
+    touches : per finger, the touch of the tip where the IK put it, compared with the
+    fitted touch (its ``gap`` < 0 is the tip's exact penetration). Both are empty
+    without an object or with ``touch=False``.
     """
 
     q: np.ndarray
@@ -54,6 +62,18 @@ class StepResult:
     palm_error: tuple[float, float]
     time_s: float
     timings: dict = field(default_factory=dict)
+    touches: tuple = ()
+    fitted: tuple = ()
+
+    @property
+    def touch_ok(self) -> bool:
+        """Every fingertip can touch its target within tolerance (True without a fit)."""
+        return all(t.ok for t in self.fitted)
+
+    @property
+    def untouchable(self) -> tuple[int, ...]:
+        """Finger numbers whose target the tip cannot touch within tolerance."""
+        return tuple(i for i, t in enumerate(self.fitted, start=1) if not t.ok)
 
     @property
     def measure(self) -> float | None:
@@ -80,6 +100,12 @@ class Robot:
         self._ik_options = ik_options
         self._ows = None
         self.object_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, OBJECT_NAME)
+        body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_NAME)
+        #: geoms the robot collides with: the object's convex pieces (or its mesh)
+        self.object_geoms = tuple(
+            g for g in range(self.model.ngeom)
+            if body >= 0 and self.model.geom_bodyid[g] == body and self.model.geom_conaffinity[g]
+        )
 
     @classmethod
     def load(cls, path: str | Path | None = None, **ik_options) -> "Robot":
@@ -125,6 +151,7 @@ class Robot:
         edges: int = 8,
         measure: bool = True,
         strict: bool = False,
+        touch: bool = True,
     ) -> StepResult:
         """Evaluate one grasp.
 
@@ -134,6 +161,9 @@ class Robot:
         q0 : (nq,) warm start (e.g. the previous step's ``q``); default the home pose.
         friction : mu of the returned contacts. measure : compute M when an object is
         loaded. strict : raise ``UnreachableError`` when IK does not converge.
+        touch : (with an object) aim each tip where its sphere can rest on the mesh near
+            the target (``fit_touch``) and take the contact point and normal where that tip
+            touches; False: tip at ``p + r n``, contact = target (the old behaviour).
         """
         t0 = time.perf_counter()
         points, normals = as_targets(targets, len(self.fingers))
@@ -141,17 +171,34 @@ class Robot:
         pw, nw = points @ R.T + t, normals @ R.T
         radii = np.array([f.tip_radius for f in self.fingers])
         palm = None if palm_pose is None else as_pose(palm_pose, "palm pose")
-        ik: IKResult = self.ik.solve(pw + radii[:, None] * nw, palm, q0, strict=strict)
+        touch = touch and self.mesh is not None
+        fitted: tuple[Touch, ...] = ()
+        if touch:
+            ix = surface_index(self.mesh)
+            fitted = tuple(fit_touch(ix, p, n, r) for p, n, r in zip(points, normals, radii))
+            centres = np.array([f.centre for f in fitted]) @ R.T + t
+        else:
+            centres = pw + radii[:, None] * nw
+        t_fit = time.perf_counter()
+        ik: IKResult = self.ik.solve(centres, palm, q0, strict=strict)
         t_ik = time.perf_counter()
         self.data.qpos[:] = ik.q
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_comPos(self.model, self.data)
+        touches: tuple[Touch, ...] = ()
+        if touch:
+            tips = np.array([self.data.site_xpos[f.site] for f in self.fingers])
+            touches = tuple(touch_at(ix, (c - t) @ R, r, x.point, x.normal)
+                            for c, r, x in zip(tips, radii, fitted))
+            points = np.array([x.point for x in fitted])
+            normals = np.array([x.normal for x in fitted])
+            nw = normals @ R.T
         ff = tuple(
             max_contact_force(finger_jacobian(self.model, self.data, f), n, f.torque_low, f.torque_high)
             for f, n in zip(self.fingers, nw)
         )
         t_f = time.perf_counter()
-        pen = self._penetration()
+        pen = self._penetration(touches)
         t_c = time.perf_counter()
         contacts, quality = self._measure(points, normals, ff, friction, edges, measure)
         t_m = time.perf_counter()
@@ -169,13 +216,17 @@ class Robot:
             singular=tuple(f.number for f, x in zip(self.fingers, ff) if x.singular),
             palm_error=ik.palm_error,
             time_s=t_m - t0,
-            timings={"ik": t_ik - t0, "forces": t_f - t_ik, "collision": t_c - t_f, "measure": t_m - t_c},
+            timings={"touch": t_fit - t0, "ik": t_ik - t_fit, "forces": t_f - t_ik, "collision": t_c - t_f,
+                     "measure": t_m - t_c},
+            touches=touches,
+            fitted=fitted,
         )
 
-    def _penetration(self) -> Penetration:
-        if self.object_geom < 0:
+    def _penetration(self, touches=()) -> Penetration:
+        if not self.object_geoms:
             return Penetration(0.0, np.zeros(len(self.fingers)), 0.0, "")
-        return penetration(self.model, self.data, self.fingers, self.object_geom)
+        gaps = [x.gap for x in touches] if touches else None
+        return penetration(self.model, self.data, self.fingers, self.object_geoms, tip_gaps=gaps)
 
     def _measure(self, points, normals, ff, friction, edges, measure):
         try:

@@ -24,6 +24,19 @@ def _type_name(value: object) -> str:
     )
 
 
+def _float(value: int | float) -> float:
+    """``float(value)``, infinite for an integer too large for a float (TOML integers are unbounded here)."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf
+
+
+def _short(value: object, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 class Table:
     """One TOML table of a scenario file.
 
@@ -70,7 +83,7 @@ class Table:
             return value  # type: ignore[return-value]
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             self.fail(f"must be a number, got {_type_name(value)} {value!r}", key)
-        v = float(value)
+        v = _float(value)
         if not math.isfinite(v):
             self.fail(f"must be finite, got {value!r}", key)
         if positive and v <= 0:
@@ -127,8 +140,8 @@ class Table:
     def _numbers(self, key: str, value: list) -> tuple[float, ...]:
         out = []
         for item in value:
-            if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
-                self.fail(f"must hold finite numbers only, got {item!r} in {value!r}", key)
+            if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(_float(item)):
+                self.fail(f"must hold finite numbers only, got {_short(item)} in {_short(value)}", key)
             out.append(float(item))
         return tuple(out)
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from graspsim.errors import GraspsimError, ScenarioError
 from graspsim.scenario.fields import Table
+from graspsim.scenario.ranges import LinearRange
 from graspsim.scenario.schema import (
     SCHEMA_VERSION,
     ContactSpec,
@@ -67,6 +68,11 @@ def load_scenario(path: str | Path) -> Scenario:
         data = tomllib.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise ScenarioError(f"{path}: not a valid TOML file: {exc}") from exc
+    except RecursionError:
+        raise ScenarioError(
+            f"{path}: not a scenario: its arrays or tables are nested too deeply to read; accepted: the "
+            "format of docs/scenarios.md (points and polygons nest two levels)"
+        ) from None
     return parse_scenario(data, source=path.resolve(), sha256=hashlib.sha256(raw).hexdigest())
 
 
@@ -147,6 +153,10 @@ def _measure(top: Table, dim: int) -> MeasureSpec:
         origin = t.vector("origin", sizes=(dim,)) if isinstance(t.data["origin"], list) else None
         if origin is None:
             t.fail(f"must be \"centroid\" or an array of {dim} numbers [m], got {t.data['origin']!r}", "origin")
+    from graspsim.measure.quality import MAX_EDGES
+
+    if t.has("edges") and isinstance(t.data["edges"], int) and t.data["edges"] > MAX_EDGES:
+        t.fail(f"must be at most {MAX_EDGES} (pyramid sides), got {t.data['edges']!r}", "edges")
     return MeasureSpec(
         origin=origin,
         friction=t.number("friction", 0.3, minimum=0.0),
@@ -210,7 +220,7 @@ def _sweep(top: Table) -> SweepSpec:
         else:
             start, stop = p.number("start"), p.number("stop")
             steps = p.integer("steps", minimum=1)
-            values = tuple(float(v) for v in np.linspace(start, stop, steps))
+            values = LinearRange(start, stop, steps)  # lazy: value k computed from k (ranges.py)
         params.append(SweepParameter(name, values, p.string("unit", "m")))
     if mode == "zip" and len({len(p.values) for p in params}) > 1:
         t.fail("mode 'zip' needs every parameter to have the same number of values", "mode")

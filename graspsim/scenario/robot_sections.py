@@ -31,7 +31,9 @@ class RobotSpec:
     object_position : (3,) [m, world] where the object's mesh origin goes; None = the robot's default.
     object_quat : (4,) wxyz unit quaternion of the object in the world; None = identity.
     ik : options for graspsim.robot.HandIK (tol [m], max_iters, damping, costs), only those given.
-    warm_start : start each step's IK from the last converged step's joint angles.
+    warm_start : start each step's IK from the last converged step's joint angles (of its chain).
+    warm_start_chain : steps per warm-start chain: the sweep is cut into chains of this many consecutive
+        steps, each starting cold from the home pose (docs/sweeps.md, "Reproducible sweeps").
     inscribed_ball : compute the eq. 5 baseline per step; None = only when [plot] y names it.
     """
 
@@ -41,6 +43,7 @@ class RobotSpec:
     ik: dict = field(default_factory=dict)
     warm_start: bool = True
     inscribed_ball: bool | None = None
+    warm_start_chain: int = 16
 
 
 @dataclass(frozen=True)
@@ -151,7 +154,8 @@ def _unit_quat(t: Table, key: str) -> tuple[float, ...] | None:
 def read_robot(table: dict, source: str, base_dir: Path) -> RobotSpec:
     """Validate ``[robot]``: model, object_position, object_quat, ik, warm_start, inscribed_ball."""
     t = Table(table, source, "[robot]",
-              ("model", "object_position", "object_quat", "ik", "warm_start", "inscribed_ball"))
+              ("model", "object_position", "object_quat", "ik", "warm_start", "inscribed_ball",
+               "warm_start_chain"))
     model = None
     if t.has("model"):
         model = (base_dir / t.string("model")).resolve()
@@ -167,7 +171,8 @@ def read_robot(table: dict, source: str, base_dir: Path) -> RobotSpec:
     ball = t.boolean("inscribed_ball") if t.has("inscribed_ball") else None
     return RobotSpec(model=model, object_position=t.vector("object_position", None, sizes=(3,)),
                      object_quat=_unit_quat(t, "object_quat"), ik=ik,
-                     warm_start=t.boolean("warm_start", True), inscribed_ball=ball)
+                     warm_start=t.boolean("warm_start", True), inscribed_ball=ball,
+                     warm_start_chain=t.integer("warm_start_chain", 16, minimum=1))
 
 
 def read_palm(table: dict, source: str, base_dir: Path) -> PalmSpec:

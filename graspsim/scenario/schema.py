@@ -7,8 +7,7 @@ file format is documented in docs/scenarios.md.
 
 from __future__ import annotations
 
-import itertools
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -101,7 +100,7 @@ class SweepParameter:
     """One swept parameter: its name, its values in order, and their unit (for columns and axes)."""
 
     name: str
-    values: tuple[float, ...]
+    values: Sequence[float]  # a tuple, or a lazy graspsim.scenario.ranges.LinearRange
     unit: str = "m"
 
 
@@ -128,13 +127,22 @@ class SweepSpec:
 
     def points(self) -> Iterator[dict[str, float]]:
         """Parameter values of each step, in order (one empty dict when nothing is swept)."""
-        if not self.parameters:
-            yield {}
-            return
-        values = [p.values for p in self.parameters]
-        combos = zip(*values) if self.mode == "zip" else itertools.product(*values)
-        for combo in combos:
-            yield dict(zip(self.names, combo))
+        for k in range(len(self)):
+            yield self.point(k)
+
+    def point(self, k: int) -> dict[str, float]:
+        """Parameter values of step ``k`` (0-based), computed from ``k`` alone: no list of points is
+        built, so a sweep of any length costs no memory (the last parameter varies fastest in a grid)."""
+        n = len(self)
+        if not 0 <= k < n:
+            raise IndexError(f"step {k} out of range for a sweep of {n} step(s)")
+        if self.mode == "zip":
+            return {p.name: p.values[k] for p in self.parameters}
+        out = {}
+        for p in reversed(self.parameters):
+            k, i = divmod(k, len(p.values))
+            out[p.name] = p.values[i]
+        return {name: out[name] for name in self.names}
 
     def unit(self, name: str) -> str | None:
         for p in self.parameters:

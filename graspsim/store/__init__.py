@@ -5,7 +5,7 @@ and docs/sweeps.md for why SQLite.
 """
 
 from graspsim.store.database import FILENAME, ResultStore
-from graspsim.store.export import ScenarioSummary, export_csv, format_summary, summarize
+from graspsim.store.export import ScenarioSummary, export_csv, format_runs, format_summary, summarize
 from graspsim.store.records import ScenarioInfo, StepOutcome
 
 __all__ = [
@@ -15,6 +15,7 @@ __all__ = [
     "ScenarioSummary",
     "StepOutcome",
     "export_csv",
+    "format_runs",
     "format_summary",
     "summarize",
 ]

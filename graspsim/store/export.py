@@ -3,8 +3,11 @@
 The CSV has one line per stored step: ``scenario``, ``scenario_hash``,
 ``step``, the sweep parameters, the step's columns (the union over the
 scenarios, in first-seen order; empty where a scenario has no such column or
-the step failed), then ``error`` (empty when it succeeded) and ``step_ms``.
-Floats are written at full precision, booleans as 1/0, as in ``graspsim run``.
+the step failed), then ``error`` and ``step_ms``. ``error`` is the exception
+text of a step that raised; a step kind with a column of its own named
+``error`` (the robot step's "unreachable: ...") has it in the same single
+column, since a row has one or the other. Floats are written at full
+precision, booleans as 1/0, as in ``graspsim run``.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import csv
 from dataclasses import dataclass
 from pathlib import Path
 
+from graspsim.output_errors import output_error
 from graspsim.store.database import ResultStore
 from graspsim.sweep.runner import format_value
 
@@ -56,6 +60,26 @@ def format_summary(rows: list[ScenarioSummary]) -> str:
     return "\n".join([fmt(head), fmt(tuple("-" * w for w in widths)), *map(fmt, body)])
 
 
+#: Columns the export writes itself; a step column of the same name is not repeated (see module docstring).
+FIXED = ("scenario", "scenario_hash", "step", "error", "step_ms")
+
+
+def format_runs(store: ResultStore) -> str:
+    """One line on the invocations that wrote the store: how many, how they ended, rows discarded."""
+    runs = store.runs()
+    if not runs:
+        return "runs: none recorded"
+    counts: dict[str, int] = {}
+    for r in runs:
+        status = str(r["status"]).split(":")[0]
+        counts[status] = counts.get(status, 0) + 1
+    text = f"runs: {len(runs)} (" + ", ".join(f"{n} {s}" for s, n in counts.items()) + ")"
+    discarded = sum(int(r.get("discarded") or 0) for r in runs)
+    if discarded:
+        text += f"; {discarded} row(s) discarded because their step was already stored"
+    return text
+
+
 def export_csv(store: ResultStore, path: str | Path, scenario_hash: str | None = None) -> int:
     """Write the stored rows (of one scenario, or all) to CSV file ``path``; returns the number of rows."""
     infos = [i for i in store.scenarios() if scenario_hash is None or i.hash == scenario_hash]
@@ -63,10 +87,14 @@ def export_csv(store: ResultStore, path: str | Path, scenario_hash: str | None =
     columns: list[str] = []
     for info in infos:
         params += [p for p in info.parameters if p not in params]
-        columns += [c for c in info.columns if c not in columns and c not in params]
+        columns += [c for c in info.columns if c not in columns and c not in params and c not in FIXED]
     names = {i.hash: i.name for i in infos}
     n = 0
-    with Path(path).open("w", newline="", encoding="utf-8") as fh:
+    try:
+        fh = Path(path).open("w", newline="", encoding="utf-8")
+    except OSError as exc:
+        raise output_error("the CSV", path, exc, "a file this user can write (--csv FILE), or --no-csv") from exc
+    with fh:
         w = csv.writer(fh)
         w.writerow(["scenario", "scenario_hash", "step", *params, *columns, "error", "step_ms"])
         for info in infos:
@@ -75,6 +103,6 @@ def export_csv(store: ResultStore, path: str | Path, scenario_hash: str | None =
                 w.writerow([names[r.scenario_hash], r.scenario_hash, r.step,
                             *(format_value(r.params.get(p)) for p in params),
                             *(format_value(res.get(c)) for c in columns),
-                            r.error or "", format_value(r.step_ms)])
+                            r.error or format_value(res.get("error")), format_value(r.step_ms)])
                 n += 1
     return n

@@ -16,7 +16,7 @@ import numpy as np
 
 from graspsim.errors import ScenarioError
 from graspsim.scenario.schema import Scenario
-from graspsim.sweep.step import Value
+from graspsim.sweep.step import Value, register_step
 
 AXES = "xyz"
 
@@ -134,3 +134,6 @@ def measure_step_factory(scenario: Scenario) -> MeasureStep | None:
     if scenario.robot is not None or scenario.grasp is not None or not scenario.contacts:
         return None
     return MeasureStep(scenario)
+
+
+register_step("measure", measure_step_factory)

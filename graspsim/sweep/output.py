@@ -19,7 +19,9 @@ from pathlib import Path
 
 from graspsim.errors import InvalidInputError
 
-PACKAGES = ("graspsim", "numpy", "scipy", "highspy", "trimesh", "matplotlib", "tqdm")
+#: distributions whose versions meta.json and paper.json record (names as pip knows them)
+PACKAGES = ("graspsim", "numpy", "scipy", "highspy", "trimesh", "mujoco", "mink", "daqp", "rerun-sdk",
+            "matplotlib", "tqdm")
 
 
 def prepare_out_dir(out: str | Path, force: bool, marker: str = "meta.json") -> Path:

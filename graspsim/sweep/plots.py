@@ -8,6 +8,7 @@ general multi-panel, multi-curve figure the paper replay combines runs with.
 from __future__ import annotations
 
 import csv
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,8 +25,29 @@ LABELS = {
     "rho_min": "rho_min",
     "time_ms": "step time",
     "measure_ms": "measure time",
+    "ik_ms": "IK time",
     "offset": "offset",
+    "penetration": "deepest penetration",
 }
+#: column-name patterns -> label (``F_3`` -> "maximum contact force F_3", subscripts as mathtext)
+PATTERNS = (
+    (re.compile(r"F_(\d+)"), r"maximum contact force $F_{\1}$"),
+    (re.compile(r"residual_(\d+)"), r"IK residual, fingertip \1"),
+    (re.compile(r"c(\d+)_([xyz])"), r"contact \1, \2"),
+    (re.compile(r"fatal_f([xyz])"), r"fatal push, \1 component"),
+    (re.compile(r"fatal_([xyz])"), r"fatal spot, \1"),
+    (re.compile(r"q_(.+)"), r"joint \1"),
+)
+
+
+def column_label(column: str) -> str:
+    """Readable name of a results column (``"measure"`` -> ``"measure M"``); unknown names as they are."""
+    if column in LABELS:
+        return LABELS[column]
+    for pattern, label in PATTERNS:
+        if pattern.fullmatch(column):
+            return pattern.sub(label, column)
+    return column
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:
@@ -49,7 +71,7 @@ def _number(cell: str) -> float:
 def axis_label(column: str, unit: str | None, display_unit: str | None = None) -> str:
     """``"offset [mm]"``-style label for a column with its unit."""
     unit = display_unit or unit
-    name = LABELS.get(column, column.replace("_", " "))
+    name = column_label(column)
     return f"{name} [{unit}]" if unit else name
 
 
@@ -108,7 +130,7 @@ def plot_sweep(csv_path: str | Path, scenario: Scenario, plot: PlotSpec, units: 
         Panel(curves=[Curve(x, cols[y], style="o-")],
               xlabel=axis_label(plot.x, x_unit, plot.x_unit),
               ylabel=axis_label(y, units.get(y, scenario.sweep.unit(y))),
-              title=f"{LABELS.get(y, y)} against {LABELS.get(plot.x, plot.x)}")
+              title=f"{column_label(y)} against {column_label(plot.x)}")
         for y in plot.y
     ]
     return curves_figure(panels, Path(out) / plot.file, plot.title or scenario.title)

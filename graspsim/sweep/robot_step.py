@@ -4,10 +4,15 @@ Chosen for scenarios with a ``[robot]``, ``[palm]`` or ``[grasp]`` section on a
 mesh object (docs/robot.md, "Scenarios"). Targets come from exactly three
 ``[[contacts]]`` (fingers 1, 2, 3; snapped onto the surface, normals from it)
 or from the ``[grasp]`` taxonomy sampler placed at the ``[palm]`` pose. Each
-step warm-starts the IK from the last converged step. A step the hand cannot
+step warm-starts the IK from the last converged step of its warm-start chain
+(``[robot] warm_start_chain`` steps, graspsim/sweep/chains.py). A step the hand cannot
 reach (IK not converged, a finger ray missing the object, every finger
 singular) is a flagged row: ``converged = 0``, the measure columns empty and
-the reason in ``error``; it never stops the sweep.
+the reason in ``error``; it never stops the sweep. The measure's contacts are
+where the fingertip spheres really touch the mesh (graspsim.robot.touch; the IK
+aims each tip there); a target the tip cannot touch within tolerance is kept
+and measured at its real touch, with ``touch_ok = 0`` and the offset in
+``touch_error`` / ``touch_angle`` (docs/collision.md).
 """
 
 from __future__ import annotations
@@ -34,7 +39,8 @@ def _columns(joints: tuple[str, ...], ball: bool) -> tuple[str, ...]:
         *(f"F_{i}" for i in FINGERS), "singular",
         "measure", "force_closure", *(("inscribed_ball",) if ball else ()), "fatal_face",
         *(f"fatal_{a}" for a in AXES), *(f"fatal_f{a}" for a in AXES), "helping_total", "rho_min",
-        *(f"c{i}_{a}" for i in FINGERS for a in AXES), *(f"palm_{a}" for a in AXES),
+        *(f"c{i}_{a}" for i in FINGERS for a in AXES), "touch_ok", "touch_error", "touch_angle", "touch_fingers",
+        *(f"palm_{a}" for a in AXES),
         "penetration", "penetration_geom", *(f"q_{j}" for j in joints),
         "ik_ms", "measure_ms", "time_ms",
     )
@@ -70,12 +76,19 @@ class RobotStep:
             "inscribed_ball": "N | N m" if scenario.measure.torque_scale is None else "N", "fatal_face": "",
             "palm_error": "m", "palm_angle_error": "rad", "helping_total": "N", "rho_min": "N",
             "penetration": "m", "penetration_geom": "", "ik_ms": "ms", "measure_ms": "ms", "time_ms": "ms",
+            "touch_ok": "", "touch_error": "m", "touch_angle": "rad", "touch_fingers": "",
             **{f"residual_{i}": "m" for i in FINGERS}, **{f"F_{i}": "N" for i in FINGERS},
             **{f"fatal_{a}": "m" for a in AXES}, **{f"fatal_f{a}": "N" for a in AXES},
             **{f"c{i}_{a}": "m" for i in FINGERS for a in AXES}, **{f"palm_{a}": "m" for a in AXES},
             **{f"q_{j}": "rad" for j in self.joints},
         }
-        self._q: np.ndarray | None = None  # last converged joint angles (warm start)
+        self._q: np.ndarray | None = None  # last converged joint angles of this chain (warm start)
+        # warm-start chains (graspsim/sweep/chains.py): a cold start from the home pose every chain_length steps
+        self.chain_length = int(getattr(spec, "warm_start_chain", 16)) if spec.warm_start else 1
+
+    def start_chain(self) -> None:
+        """A new warm-start chain begins: the next IK starts from the home pose (docs/sweeps.md)."""
+        self._q = None
 
     @property
     def _src(self) -> str:
@@ -171,6 +184,11 @@ class RobotStep:
                    palm_angle_error=float(res.palm_error[1]), penetration=float(res.penetration.depth),
                    penetration_geom=res.penetration.geom, ik_ms=1e3 * res.timings["ik"])
         row.update({f"residual_{i}": float(r) for i, r in zip(FINGERS, res.residuals)})
+        if res.fitted:  # where the tips really touch (graspsim.robot.touch)
+            for i, t in enumerate(res.fitted, start=1):
+                row.update({f"c{i}_{a}": float(v) for a, v in zip(AXES, t.point)})
+            row.update(touch_ok=res.touch_ok, touch_fingers=" ".join(map(str, res.untouchable)),
+                       touch_error=max(t.error for t in res.fitted), touch_angle=max(t.angle for t in res.fitted))
         row.update({f"q_{j}": float(res.q[a]) for j, a in zip(self.joints, self.qpos)})
         if not res.converged:
             return self._flag(row, self._unreached(res), t0)
@@ -179,6 +197,10 @@ class RobotStep:
         row["singular"] = " ".join(map(str, res.singular))
         from graspsim import Contact
 
+        # the contacts of the measure are where the tips touch (as res.contacts' points/normals)
+        if res.fitted:
+            points = np.array([t.point for t in res.fitted])
+            normals = np.array([t.normal for t in res.fitted])
         contacts = [Contact(p, n, mu, ff.force) for p, n, mu, ff in zip(points, normals, frictions,
                                                                       res.finger_forces) if not ff.singular]
         if not contacts:
@@ -206,7 +228,7 @@ class RobotStep:
             row.update({f"fatal_f{a}": float(v) for a, v in zip(AXES, q.fatal.force)})
         if self.ball:
             row["inscribed_ball"] = float(inscribed_ball(self.ows, contacts, edges=m.edges,
-                                                         torque_scale=m.torque_scale))
+                                                         torque_scale=m.torque_scale, surface_tol=float("inf")))
 
     def _unreached(self, res) -> str:
         tol = self.scene.ik.tol

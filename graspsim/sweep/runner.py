@@ -4,13 +4,19 @@
 under its own name, then the step's columns (for the measure step:
 ``measure`` [N], ``force_closure`` (1/0), ``inscribed_ball``, the fatal spot,
 ``time_ms`` ...). Each row is flushed as soon as its step finishes, so an
-interrupted run keeps what it finished; meta.json then says
+interrupted run (Ctrl-C, SIGTERM) keeps what it finished; meta.json then says
 ``"status": "interrupted"``.
+
+Steps run in warm-start chains (graspsim.sweep.chains) exactly as in
+``graspsim sweep``, so both give the same numbers. A folder that cannot be
+written is an :class:`~graspsim.errors.OutputError` naming it, raised before
+any step runs.
 """
 
 from __future__ import annotations
 
 import csv
+import os
 import shutil
 import sys
 import time
@@ -19,8 +25,9 @@ from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
 
-from graspsim.errors import ScenarioError
+from graspsim.errors import OutputError, ScenarioError  # noqa: F401 - OutputError: documented raise
 from graspsim.scenario.schema import PlotSpec, Scenario
+from graspsim.sweep.chains import chain_length, start_chain
 from graspsim.sweep.output import package_versions, prepare_out_dir, write_json
 from graspsim.sweep.step import Step, Value, make_step
 
@@ -65,10 +72,18 @@ def run_sweep(scenario: Scenario, out: str | Path, *, force: bool = False, progr
     names = scenario.sweep.names
     header = ("step", *names, *step.columns)
     plot = _resolve_plot(scenario, step, header)
-    out = prepare_out_dir(out, force)
+    length = chain_length(step)
+    try:
+        out = prepare_out_dir(out, force)
+        _probe_writable(out)
+    except OSError as exc:
+        raise _output_error(out, exc) from exc
     csv_path, meta_path = out / "results.csv", out / "meta.json"
     if scenario.source is not None:
-        shutil.copyfile(scenario.source, out / "scenario.toml")
+        try:
+            shutil.copyfile(scenario.source, out / "scenario.toml")
+        except OSError as exc:
+            raise _output_error(out / "scenario.toml", exc) from exc
     meta = {
         "scenario": {"name": scenario.name, "title": scenario.title,
                      "file": str(scenario.source) if scenario.source else None, "sha256": scenario.sha256},
@@ -80,9 +95,10 @@ def run_sweep(scenario: Scenario, out: str | Path, *, force: bool = False, progr
         "versions": package_versions(),
         "command": sys.argv,
     }
-    write_json(meta_path, meta)
+    _write_meta(meta_path, meta)
 
     from tqdm import tqdm
+    from graspsim.parallel.signals import terminate_interrupts
 
     t0 = time.perf_counter()
     done = 0
@@ -91,18 +107,19 @@ def run_sweep(scenario: Scenario, out: str | Path, *, force: bool = False, progr
     try:
         if recorder is not None:
             recorder.begin(scenario, step)
-        with csv_path.open("w", newline="", encoding="utf-8") as fh:
+        with terminate_interrupts(), _opened(csv_path) as fh:
             writer = csv.writer(fh)
-            writer.writerow(header)
-            fh.flush()
+            _write(fh, writer, header, csv_path)
             bar = tqdm(total=len(scenario.sweep), desc=scenario.name, unit="step", file=sys.stderr,
                        disable=not progress, leave=False)
             with bar:
-                for i, params in enumerate(scenario.sweep.points()):
+                for i in range(len(scenario.sweep)):
+                    params = scenario.sweep.point(i)  # computed from i: no list of points
+                    if i % length == 0:
+                        start_chain(step)  # a new warm-start chain, as in graspsim sweep
                     row = _row(step, params)
-                    writer.writerow([format_value(v) for v in (i, *(params[n] for n in names),
-                                                               *(row.get(c) for c in step.columns))])
-                    fh.flush()
+                    _write(fh, writer, [format_value(v) for v in (i, *(params[n] for n in names),
+                                                                  *(row.get(c) for c in step.columns))], csv_path)
                     if recorder is not None:
                         recorder.log_step(i, params, row, _last_state(step))
                     done += 1
@@ -115,7 +132,11 @@ def run_sweep(scenario: Scenario, out: str | Path, *, force: bool = False, progr
         if recorder is not None:
             recorded = list(recorder.end() or ())
         meta.update(steps_done=done, status=status, wall_time_s=time.perf_counter() - t0)
-        write_json(meta_path, meta)
+        try:
+            write_json(meta_path, meta)
+        except OSError:
+            if status == "complete":
+                raise
 
     written: list[Path] = []
     if plots and plot is not None:
@@ -128,6 +149,44 @@ def run_sweep(scenario: Scenario, out: str | Path, *, force: bool = False, progr
     write_json(meta_path, meta)
     return SweepResult(out=out, csv=csv_path, meta=meta_path, plots=tuple(written), steps=done,
                        wall_time_s=meta["wall_time_s"], columns=header)
+
+
+def _output_error(path: Path | str, exc: OSError) -> OutputError:
+    from graspsim.output_errors import output_error
+
+    return output_error("--out", path, exc, "a folder this user can write (new, empty, or an earlier run's "
+                        "with --force)")
+
+
+def _probe_writable(folder: Path) -> None:
+    """Create and remove a file in ``folder``: an OSError now, before any step runs, if it cannot be written."""
+    import tempfile
+
+    fd, probe = tempfile.mkstemp(dir=folder, prefix=".probe.", suffix=".tmp")
+    os.close(fd)
+    os.unlink(probe)
+
+
+def _write_meta(path: Path, meta: dict) -> None:
+    try:
+        write_json(path, meta)
+    except OSError as exc:
+        raise _output_error(path, exc) from exc
+
+
+def _opened(path: Path):
+    try:
+        return path.open("w", newline="", encoding="utf-8")
+    except OSError as exc:
+        raise _output_error(path, exc) from exc
+
+
+def _write(fh, writer, line, path: Path) -> None:
+    try:
+        writer.writerow(line)
+        fh.flush()
+    except OSError as exc:
+        raise _output_error(path, exc) from exc
 
 
 def _row(step: Step, params: Mapping[str, float]) -> Mapping[str, Value]:

@@ -2,9 +2,11 @@
 
 A sweep calls its step once per point of the parameter grid with the
 parameter values (``{"offset": 0.002}``) and writes the returned mapping as
-one CSV row. The planar / mesh grasp measure is one kind of step
-(:mod:`graspsim.sweep.measure_step`); a robot grasp is another, registered by
-the module that implements it with :func:`register_step`.
+one CSV row. Each kind of step registers itself with :func:`register_step` from
+the module that implements it (this module imports none of them): the planar /
+mesh grasp measure (:mod:`graspsim.sweep.measure_step`, kind ``measure``) and the
+robot grasp (:mod:`graspsim.sweep.robot_step`, kind ``robot``), both imported by
+:mod:`graspsim.sweep`.
 """
 
 from __future__ import annotations
@@ -47,13 +49,11 @@ def register_step(kind: str, factory: StepFactory) -> None:
 
 def registered_steps() -> tuple[str, ...]:
     """Kinds of step known, in the order they are asked."""
-    _ensure_builtin()
     return tuple(k for k, _ in reversed(_FACTORIES))
 
 
 def make_step(scenario: Scenario) -> tuple[str, Step]:
     """The (kind, step) for ``scenario``: the first registered factory that accepts it."""
-    _ensure_builtin()
     for kind, factory in reversed(_FACTORIES):
         step = factory(scenario)
         if step is not None:
@@ -63,9 +63,3 @@ def make_step(scenario: Scenario) -> tuple[str, Step]:
         f"{', '.join(registered_steps())}"
     )
 
-
-def _ensure_builtin() -> None:
-    if not any(k == "measure" for k, _ in _FACTORIES):
-        from graspsim.sweep.measure_step import measure_step_factory
-
-        _FACTORIES.insert(0, ("measure", measure_step_factory))

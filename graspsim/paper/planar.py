@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from graspsim.paper.experiments import ExperimentContext, ExperimentResult, register_experiment
 from graspsim.scenario import load_scenario
-from graspsim.sweep.experiments import ExperimentContext, ExperimentResult, register_experiment
 from graspsim.sweep.plots import Curve, Panel, curves_figure, read_csv
 
 MM = 1e3  # metres -> millimetres for axes
@@ -57,7 +57,7 @@ def _thickness(file: str, ctx: ExperimentContext) -> float:
 
 @register_experiment("fig7", "Planar shapes, contacts and torque origins (paper Fig. 7, Fig. 9(a))")
 def fig7(ctx: ExperimentContext) -> ExperimentResult:
-    from graspsim.sweep.planar_figure import draw_shapes
+    from graspsim.paper.planar_figure import draw_shapes
 
     files = ("planar_c.toml", "planar_half_c.toml")
     path = draw_shapes([load_scenario(ctx.scenarios_dir / f) for f in files],

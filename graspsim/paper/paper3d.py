@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from graspsim.paper.experiments import ExperimentContext, ExperimentResult, register_experiment
 from graspsim.scenario import load_scenario
-from graspsim.sweep.experiments import ExperimentContext, ExperimentResult, register_experiment
 from graspsim.sweep.plots import Curve, Panel, curves_figure, read_csv
 
 MM = 1e3

@@ -1,0 +1,62 @@
+"""The box hierarchy (vectorised build) and the map's box-level certification, against plain routes."""
+
+import numpy as np
+import trimesh
+
+import graspsim as g
+from graspsim.measure.gauge import GaugeSolver
+from graspsim.measure.quality import disturbances_t, prepare, wrench_tree
+from graspsim.measure.resistibility import corner_gauges
+from graspsim.measure.tree import WrenchTree
+from grasps import random_contacts
+
+
+def test_tree_partitions_the_points_and_boxes_hold_them():
+    rng = np.random.default_rng(0)
+    for K, leaf in ((1, 16), (17, 16), (5000, 16), (4099, 8), (3000, 64)):
+        D = rng.normal(size=(K, 6)) * [1, 2, 3, 0.01, 0.02, 0.0]  # one flat axis
+        t = WrenchTree.build(D, leaf)
+        assert np.array_equal(np.sort(t.order), np.arange(K))
+        sizes = np.diff(t.starts)
+        assert sizes.min() >= 1 and sizes.max() <= leaf
+        assert np.array_equal(t.leaf_of[t.order], np.repeat(np.arange(len(sizes)), sizes))
+        lo, hi = t.centers - t.halves, t.centers + t.halves
+        d = D[t.order]
+        own = np.repeat(np.arange(len(sizes)), sizes)
+        span = np.abs(D).max() * 1e-15
+        assert np.all(d >= lo[own] - span) and np.all(d <= hi[own] + span)
+        # the leaf boxes are tight: each bound is attained by a point of the leaf
+        assert np.allclose(np.minimum.reduceat(d, t.starts[:-1]), lo, atol=span)
+        pick = rng.choice(len(sizes), size=min(5, len(sizes)), replace=False)
+        got = t.points(pick)
+        want = np.concatenate([t.order[t.starts[i] : t.starts[i + 1]] for i in np.sort(pick)])
+        assert np.array_equal(got, want)
+
+
+def test_map_with_box_certification_equals_the_plain_map_both_branches():
+    rng = np.random.default_rng(21)
+    mesh = trimesh.creation.torus(0.06, 0.025, major_sections=40, minor_sections=24)
+    ows = g.ObjectWrenchSpace.from_mesh(mesh)
+    tree = wrench_tree(ows)
+    assert tree is not None
+    DT = disturbances_t(ows)
+    done = {True: 0, False: 0}
+    for i in range(40):
+        if min(done.values()) >= 2:
+            break
+        cs = random_contacts(mesh, rng, 3 + i % 2, mu=(0.5, 0.9))
+        model = prepare(ows, cs, 4, None)
+        s = GaugeSolver(model)
+        fc = bool(s.full_rank and s.center()[0] > 1e-9 * model.scale)
+        if done[fc] >= 2:
+            continue
+        plain = corner_gauges(GaugeSolver(model), DT, fc)
+        boxed = corner_gauges(GaugeSolver(model), DT, fc, tree)
+        assert np.array_equal(np.isinf(plain), np.isinf(boxed))
+        fin = np.isfinite(plain)
+        assert np.all(np.abs(plain[fin] - boxed[fin]) <= 1e-9 * np.abs(plain[fin]))
+        if fc:
+            q = g.grasp_quality(ows, cs, 4)
+            assert abs(np.min(1.0 / boxed) - q.value) <= 1e-9 * q.value
+        done[fc] += 1
+    assert min(done.values()) >= 2, done

@@ -1,0 +1,233 @@
+"""Live streaming (--connect, --serve) to a viewer endpoint the test starts itself, and a viewer without a display.
+
+Everything listens on 127.0.0.1 only. What a live stream delivered is read back with the
+rerun CLI: ``rerun download URL`` takes what the gRPC server holds into an .rrd file, and
+``rerun rrd print`` lists its chunks (entity path and row count). Every wait is bounded.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from graspsim.cli import main
+from graspsim.record import viewer
+from graspsim.record.live import check_url, grpc_url
+
+REPO = Path(__file__).resolve().parents[1]
+RERUN = viewer._executable() if viewer.rerun_executable() is not None else None   # the binary, not its launcher
+needs_rerun = pytest.mark.skipif(RERUN is None, reason="rerun CLI not installed")
+CHUNK = re.compile(r"with (\d+) rows .* - (/\S+) - data columns: \[([^\]]*)\]")
+WAIT_S = 30.0
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_port(port: int, proc: subprocess.Popen | None = None, timeout: float = WAIT_S) -> None:
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        if proc is not None and proc.poll() is not None:
+            raise AssertionError(f"the process serving port {port} exited with {proc.returncode}")
+        if viewer.port_open("127.0.0.1", port, timeout=0.2):
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"nothing listened on port {port} within {timeout} s")
+
+
+def chunks(rrd: Path) -> dict[str, int]:
+    """Rows per ``entity:columns`` in an .rrd file (recording data only, blueprint left out)."""
+    out = subprocess.run([str(RERUN), "rrd", "print", str(rrd)], capture_output=True, stdin=subprocess.DEVNULL,
+                         text=True, timeout=WAIT_S).stdout
+    rows: dict[str, int] = {}
+    for n, path, cols in CHUNK.findall(out):
+        if path.startswith(("/view", "/container", "/viewport", "/__properties")):
+            continue
+        key = f"{path}:{cols}"
+        rows[key] = rows.get(key, 0) + int(n)
+    return rows
+
+
+def download(url: str, folder: Path, done, tries=(2.0, 5.0, 10.0)) -> dict[str, int]:
+    """What the server at ``url`` holds: ``rerun download`` (a live stream: it never ends by itself)
+    stopped after each of ``tries`` seconds, until ``done(rows)``."""
+    rows: dict[str, int] = {}
+    for k, wait in enumerate(tries):
+        sub = folder / str(k)
+        sub.mkdir(parents=True)
+        proc = subprocess.Popen([str(RERUN), "download", url, "-o", str(sub)], stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+        try:
+            proc.wait(timeout=wait)
+        except subprocess.TimeoutExpired:
+            proc.terminate()
+            try:
+                proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=5)
+        files = list(sub.glob("*.rrd"))
+        rows = chunks(files[0]) if files else {}
+        if done(rows):
+            break
+    return rows
+
+
+def rows_of(rows: dict[str, int], entity: str, column: str) -> int:
+    return sum(n for k, n in rows.items() if k.startswith(entity + ":") and column in k)
+
+
+@pytest.fixture
+def grpc_server():
+    """A headless rerun gRPC server (``rerun --serve-grpc``) on a free loopback port; yields its URL."""
+    if RERUN is None:
+        pytest.skip("rerun CLI not installed")
+    port = free_port()
+    proc = subprocess.Popen([str(RERUN), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        wait_port(port, proc)
+        yield grpc_url("127.0.0.1", port)
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
+def small_sweep(tmp_path: Path, steps: int = 4) -> Path:
+    text = (REPO / "scenarios" / "planar_c.toml").read_text(encoding="utf-8")
+    path = tmp_path / "small_c.toml"
+    path.write_text(text.replace("steps = 49", f"steps = {steps}"), encoding="utf-8")
+    return path
+
+
+@needs_rerun
+def test_measure_streams_to_a_running_server_and_still_writes_the_file(grpc_server, tmp_path, capsys):
+    rrd = tmp_path / "grasp.rrd"
+    assert main(["measure", str(REPO / "scenarios" / "grasp_rook.toml"), "--rrd", str(rrd),
+                 "--connect", grpc_server]) == 0
+    assert f"streaming to {grpc_server}" in capsys.readouterr().err
+    got = download(grpc_server, tmp_path / "dl", lambda r: rows_of(r, "/legend", "TextDocument") >= 1)
+    local = chunks(rrd)
+    # the live stream and the file are two sinks of one recording: the same entities, the same rows
+    assert rows_of(got, "/world/object/mesh", "Mesh3D:vertex_colors") == 1
+    assert rows_of(got, "/world/object/mesh", "Mesh3D:triangle_indices") == 1
+    assert rows_of(got, "/plots/measure", "Scalars") == 1
+    assert got == local
+
+
+@needs_rerun
+def test_run_streams_without_a_file_with_no_rrd(grpc_server, tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", str(small_sweep(tmp_path)), "--out", str(out), "--no-progress", "--no-plots", "--no-rrd",
+                 "--connect", grpc_server]) == 0
+    assert not list(out.glob("*.rrd")) and not (out / "map.png").exists()
+    got = download(grpc_server, tmp_path / "dl", lambda r: rows_of(r, "/plots/measure", "Scalars") >= 4)
+    assert rows_of(got, "/plots/measure", "Scalars") == 4          # one M per step
+    assert rows_of(got, "/world/object/mesh", "LineStrips3D:colors") == 4   # planar: edge colours per step
+
+
+@needs_rerun
+def test_run_serve_keeps_serving_until_ctrl_c(tmp_path):
+    grpc, web = free_port(), free_port()
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "graspsim", "run", str(small_sweep(tmp_path, 3)), "--out", str(out),
+           "--no-progress", "--no-plots", "--serve", "--grpc-port", str(grpc), "--web-port", str(web)]
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
+    try:
+        lines = []
+        t_end = time.monotonic() + 120
+        while time.monotonic() < t_end:
+            line = proc.stderr.readline()
+            if not line:
+                break
+            lines.append(line)
+            if line.startswith("still serving"):
+                break
+        text = "".join(lines)
+        assert f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy" in text, text
+        assert proc.poll() is None and (out / "run.rrd").is_file()   # done, the file written, still serving
+        got = download(grpc_url("127.0.0.1", grpc), tmp_path / "dl",
+                       lambda r: rows_of(r, "/plots/measure", "Scalars") >= 3)
+        assert rows_of(got, "/plots/measure", "Scalars") == 3
+        assert viewer.port_open("127.0.0.1", web)                    # the web viewer is up
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=WAIT_S) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=5)
+
+
+def test_connect_refuses_a_url_nobody_listens_on(tmp_path, capsys):
+    url = grpc_url("127.0.0.1", free_port())
+    assert main(["measure", str(REPO / "scenarios" / "grasp_rook.toml"), "--connect", url]) == 2
+    err = capsys.readouterr().err
+    assert "nothing listens" in err and "--spawn" in err and "--serve" in err
+    assert main(["measure", str(REPO / "scenarios" / "grasp_rook.toml"), "--connect", "http://x/y"]) == 2
+    assert "not a rerun gRPC URL" in capsys.readouterr().err
+    assert check_url("rerun+http://127.0.0.1:9876/proxy") == ("127.0.0.1", 9876)
+
+
+def test_live_flags_are_on_every_recording_command():
+    from graspsim.cli import build_parser
+
+    sub = build_parser()._subparsers._group_actions[0].choices
+    for name in ("run", "replay", "measure", "validate"):
+        opts = {o for a in sub[name]._actions for o in a.option_strings}
+        assert {"--spawn", "--connect", "--serve", "--grpc-port", "--web-port"} <= opts, name
+    assert "--serve" in {o for a in sub["view"]._actions for o in a.option_strings}
+    with pytest.raises(SystemExit):   # one live target at a time
+        build_parser().parse_args(["run", "x.toml", "--out", "o", "--spawn", "--serve"])
+
+
+def test_viewer_without_display_fails_naming_serve_and_no_view(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(sys, "platform", "linux")
+    for var in ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"):
+        monkeypatch.delenv(var, raising=False)
+    started = []
+    monkeypatch.setattr(subprocess, "Popen", lambda *a, **k: started.append(a))
+    (tmp_path / "run.rrd").write_bytes(b"x")
+    assert main(["view", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "no display" in err and "--serve" in err and "--no-view" in err
+    assert main(["replay", "grasp_rook", "--out", str(tmp_path / "rep"), "--no-progress"]) == 2
+    assert "--serve" in capsys.readouterr().err
+    assert main(["run", str(small_sweep(tmp_path)), "--out", str(tmp_path / "r"), "--spawn"]) == 2
+    assert "no display" in capsys.readouterr().err
+    assert started == []   # nothing was started
+
+
+def test_a_viewer_that_exits_at_once_is_an_error(tmp_path, monkeypatch, capsys):
+    fake = tmp_path / "rerun"
+    fake.write_text("#!/bin/sh\necho 'Error: winit EventLoopError' >&2\nexit 1\n")
+    fake.chmod(0o755)
+    monkeypatch.setattr(viewer, "rerun_executable", lambda: fake)
+    monkeypatch.setenv("DISPLAY", ":0")
+    (tmp_path / "run.rrd").write_bytes(b"x")
+    assert main(["view", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "exited with status 1" in err and "--serve" in err
+    ok = tmp_path / "ok"
+    ok.write_text("#!/bin/sh\nsleep 5\n")
+    ok.chmod(0o755)
+    monkeypatch.setattr(viewer, "rerun_executable", lambda: ok)
+    monkeypatch.setattr(viewer, "GRACE_S", 0.3)
+    proc = viewer.spawn_viewer([tmp_path / "run.rrd"])    # still running after the grace time: fine
+    assert proc.poll() is None
+    proc.kill()
+    proc.wait(timeout=5)

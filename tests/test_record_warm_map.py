@@ -1,0 +1,67 @@
+"""The recorder's warm-started map equals the plain exact map, step by step, on seeded sweeps."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from graspsim import Contact, ObjectWrenchSpace, resistibility
+from graspsim.objects import builtin_object
+from graspsim.record.warm_map import WarmMap
+
+#: a pinch at the rook's shaft [m] (scenarios/grasp_rook.toml), moved up step by step
+POINTS = np.array([[0.013871594, 0.000492909, 0.043439919],
+                   [-0.013209239, 0.004457994, 0.043364663],
+                   [-0.012874013, -0.005030481, 0.043240027]])
+
+
+@pytest.fixture(scope="module")
+def rook():
+    return ObjectWrenchSpace.from_mesh(builtin_object("rook", "coarse"))
+
+
+def grasp(ows, points, friction=0.3):
+    out = []
+    for p in points:
+        _, foot, n, _ = ows.closest(p)
+        out.append(Contact(foot, n, friction, 1.0))
+    return out
+
+
+def same(a, b):
+    assert np.array_equal(np.isnan(a), np.isnan(b))
+    ok = ~np.isnan(a)
+    np.testing.assert_allclose(a[ok], b[ok], rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_warm_map_equals_the_plain_map_along_a_sweep(rook, seed):
+    rng = np.random.default_rng(seed)
+    warm = WarmMap()
+    fc_steps = 0
+    third = POINTS[2].copy()
+    for k in range(6):
+        third = third + rng.normal(0.0, 0.0015, 3)          # finger 3 wanders; 1 and 2 stay
+        pts = np.vstack([POINTS[:2], third])
+        contacts = grasp(rook, pts, friction=0.3 + 0.05 * (k % 2))
+        w = warm(rook, contacts, edges=8)
+        r = resistibility(rook, contacts, edges=8, surface_tol=float("inf"))
+        assert w.force_closure == r.force_closure
+        same(w.corner, r.corner)
+        same(w.face, r.face)
+        same(w.vertex, r.vertex)
+        assert w.minimum == pytest.approx(r.minimum, rel=1e-9, abs=1e-12)
+        fc_steps += r.force_closure
+    assert fc_steps >= 2
+    assert warm.n_warm > 0        # the carried-over bases did certify directions
+
+
+def test_warm_map_on_a_new_object_starts_afresh(rook):
+    other = ObjectWrenchSpace.from_mesh(builtin_object("lion", "coarse"))
+    warm = WarmMap()
+    c = grasp(rook, POINTS)
+    same(warm(rook, c).corner, resistibility(rook, c, surface_tol=float("inf")).corner)
+    lo, hi = other.vertices.min(0), other.vertices.max(0)
+    mid = 0.5 * (lo + hi)
+    c2 = grasp(other, [mid + [hi[0] - mid[0], 0, 0], mid - [hi[0] - mid[0], 0, 0], mid + [0, hi[1] - mid[1], 0]])
+    same(warm(other, c2).corner, resistibility(other, c2, surface_tol=float("inf")).corner)
