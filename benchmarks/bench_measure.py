@@ -79,17 +79,48 @@ def floor_ms(ows, reps=15) -> float:
 
 
 def row(label, ms, floor=None, extra=""):
-    """One table row; ``floor`` is a float [ms] or an OWS (then its floor is timed again right
-    after the workload and averaged with ``ms``'s neighbour: the load of a shared machine drifts)."""
-    if floor is not None and not isinstance(floor, float):
-        ows, before = floor
-        floor = 0.5 * (before + floor_ms(ows))
+    """One table row; ``floor`` [ms] timed next to the workload."""
     ratio = f"   {ms / floor:6.2f}x floor" if floor else ""
     print(f"  {label:<52s} {ms:9.2f} ms{ratio}{('   ' + extra) if extra else ''}", flush=True)
 
 
 def medians(fns, reps=3):
     return statistics.median(median_ms(f, reps)[0] for f in fns)
+
+
+class Floor:
+    """The floor of one OWS, timed interleaved with a workload: the load of a shared machine drifts
+    within seconds, so each workload run is paired with a floor run next to it (minimum of the reps
+    of each, ratio per grasp, median over grasps)."""
+
+    def __init__(self, ows):
+        self.D = np.ascontiguousarray(-ows.wrenches)
+        self.Q = np.random.default_rng(1).normal(size=(27, self.D.shape[1]))
+
+    def once(self) -> float:
+        t = time.perf_counter()
+        (self.D @ self.Q.T).max(axis=1)
+        return time.perf_counter() - t
+
+    def paired(self, fns, reps=3) -> tuple[float, float]:
+        """(median ms, median ratio to the floor) over the workloads ``fns``."""
+        ms, ratios = [], []
+        for f in fns:
+            tf, tw = [], []
+            for _ in range(reps):
+                tf.append(self.once())
+                t = time.perf_counter()
+                f()
+                tw.append(time.perf_counter() - t)
+            ms.append(1e3 * min(tw))
+            ratios.append(min(tw) / min(tf))
+        return statistics.median(ms), statistics.median(ratios)
+
+
+def prow(label, floor: "Floor", fns, reps=3, extra=""):
+    ms, ratio = floor.paired(fns, reps)
+    print(f"  {label:<52s} {ms:9.2f} ms   {ratio:6.2f}x floor{('   ' + extra) if extra else ''}", flush=True)
+    return ms, ratio
 
 
 def spearman(a, b) -> float:
@@ -105,14 +136,14 @@ def m_rows(label, mesh, rng, grasps, nfc=True):
         g.grasp_quality(ows, cs)
     fl = floor_ms(ows)
     print(f"{label}: {len(mesh.faces)} faces, {len(ows)} OWS points; floor {fl:.2f} ms")
-    row("M + fatal spot, 3 fingers, 8 edges (force closure)", medians([lambda cs=cs: g.grasp_quality(ows, cs) for cs in fc]),
-        (ows, floor_ms(ows)))
-    out = {"ows": ows, "fc": fc, "floor": fl}
+    fo = Floor(ows)
+    prow("M + fatal spot, 3 fingers, 8 edges (force closure)", fo,
+         [lambda cs=cs: g.grasp_quality(ows, cs) for cs in fc])
+    out = {"ows": ows, "fc": fc, "floor": fl, "fo": fo}
     if nfc:
         nf = [contacts_on(mesh, ows, rng, 3, want_fc=False) for _ in range(grasps)]
         g.grasp_quality(ows, nf[0])
-        row("M + helping force (not force closure)", medians([lambda cs=cs: g.grasp_quality(ows, cs) for cs in nf]),
-            (ows, floor_ms(ows)))
+        prow("M + helping force (not force closure)", fo, [lambda cs=cs: g.grasp_quality(ows, cs) for cs in nf])
         out["nfc"] = nf
     return out
 
@@ -193,32 +224,36 @@ def main() -> None:
     t_lit = statistics.median(lit)
     row(f"literal route (one LP per point; {len(sub)} of {len(ows)}, scaled)", t_lit, fl,
         f"fast is {t_lit / t_m:,.0f}x faster")
-    t_map = medians([lambda cs=cs: g.resistibility(ows, cs) for cs in fc[:3]], 1)
-    row("full resistibility map", t_map, fl)
+    fo = tor["fo"]
+    prow("full resistibility map", fo, [lambda cs=cs: g.resistibility(ows, cs) for cs in fc[:3]], 2)
     t_b, t_first, t_later, _ = first_call(torus, rng)
-    row("OWS build", t_b, fl)
-    row("first M on a fresh OWS (box hierarchy + caches)", t_first, fl, f"{t_first / t_later:.1f}x a later M")
+    fl_now = 1e3 * min(fo.once() for _ in range(7))
+    row("OWS build", t_b, fl_now)
+    row("first M on a fresh OWS (box hierarchy + caches)", t_first, fl_now, f"{t_first / t_later:.1f}x a later M")
 
     # more fingers
     for n, edges_list in ((4, (8, 32)), (6, (8, 16, 32)), (8, (8, 32))):
         gr = [contacts_on(torus(), ows, rng, n, edges=max(edges_list)) for _ in range(max(3, args.grasps // 2))]
         for s in edges_list:
-            f0 = floor_ms(ows)
-            row(f"M, {n} fingers, {s} edges (force closure)", medians([lambda cs=cs: g.grasp_quality(ows, cs, s) for cs in gr]),
-                (ows, f0))
+            prow(f"M, {n} fingers, {s} edges (force closure)", tor["fo"],
+                 [lambda cs=cs: g.grasp_quality(ows, cs, s) for cs in gr])
 
     # many grasps on one object
     mesh = torus()
     mix = [contacts_on(mesh, ows, rng, 3, want_fc=bool(i % 2)) for i in range(args.many)]
     g.grasp_quality_many(ows, mix[:4])
-    fl1 = floor_ms(ows)
-    t = time.perf_counter()
-    qs = g.grasp_quality_many(ows, mix)
-    per = (time.perf_counter() - t) / len(mix) * 1e3
-    t = time.perf_counter()
-    singles = [g.grasp_quality(ows, cs) for cs in mix]
-    per1 = (time.perf_counter() - t) / len(mix) * 1e3
-    fl2 = 0.5 * (fl1 + floor_ms(ows))
+    qs, singles, tb, t1, tf = [], [], 0.0, 0.0, []
+    for i in range(0, len(mix), 20):  # chunks of 20, each beside a floor run (the load drifts)
+        chunk = mix[i : i + 20]
+        tf.append(fo.once())
+        t = time.perf_counter()
+        qs += g.grasp_quality_many(ows, chunk)
+        tb += time.perf_counter() - t
+        tf.append(fo.once())
+        t = time.perf_counter()
+        singles += [g.grasp_quality(ows, cs) for cs in chunk]
+        t1 += time.perf_counter() - t
+    per, per1, fl2 = 1e3 * tb / len(mix), 1e3 * t1 / len(mix), 1e3 * min(tf)
     assert all(abs(a.value - b.value) <= 1e-9 * max(abs(a.value), 1e-12) for a, b in zip(qs, singles))
     n_fc = sum(q.force_closure for q in qs)
     row(f"grasp_quality_many, per grasp ({n_fc} FC / {len(qs) - n_fc} not)", per, fl2, f"{1e3 / per:,.0f} grasps/s")
@@ -227,7 +262,8 @@ def main() -> None:
     # other shapes
     sph = m_rows("sphere", trimesh.creation.icosphere(subdivisions=5, radius=0.05), rng, args.grasps)
     t_b, t_first, t_later, _ = first_call(lambda: trimesh.creation.icosphere(subdivisions=5, radius=0.05), rng)
-    row("first M on a fresh OWS (box hierarchy + caches)", t_first, sph["floor"], f"{t_first / t_later:.1f}x a later M")
+    row("first M on a fresh OWS (box hierarchy + caches)", t_first, 1e3 * min(sph["fo"].once() for _ in range(7)),
+        f"{t_first / t_later:.1f}x a later M")
     m_rows("lion (built-in, organic)", lion(), rng, args.grasps)
 
     # the epsilon baselines beside M

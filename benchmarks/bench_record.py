@@ -4,7 +4,8 @@ Rows: ``graspsim run`` of the rook sweep (scenarios/paper3d_rook.toml: 41 steps,
 hand, fine rook 10,000 faces) and ``graspsim validate`` of it (``--every 8``: 6 checked grasps,
 MuJoCo physics). Each command runs as a fresh process (what a user waits for: start-up,
 sweep, recording, plots), alternating unrecorded / recorded, ``--repeat`` times; the medians
-and their ratio are printed (the target is recorded <= 1.5 x unrecorded). The OWS cache is
+of the wall time and of the CPU time (user + system, every thread; less sensitive to other
+jobs on a shared machine) and their ratios are printed (the target: recorded <= 1.5 x unrecorded). The OWS cache is
 warmed first, so neither side builds the OWS. Then, in this process, where a recorded step's
 time goes (``Recorder.map_time_s`` / ``log_time_s``).
 
@@ -26,11 +27,17 @@ REPO = Path(__file__).resolve().parents[1]
 ROOK = REPO / "scenarios" / "paper3d_rook.toml"
 
 
-def timed(cmd: list[str]) -> float:
+def timed(cmd: list[str]) -> tuple[float, float]:
+    """(wall time, CPU time user + system over all its threads) of one process [s]."""
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                   env=dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl")))
-    return time.perf_counter() - t0
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env=dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl")))
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed with status {proc.returncode}")
+    return wall, usage.ru_utime + usage.ru_stime
 
 
 def compare(name: str, base: list[str], out: Path, repeat: int) -> None:
@@ -38,12 +45,14 @@ def compare(name: str, base: list[str], out: Path, repeat: int) -> None:
     for k in range(repeat):
         plain.append(timed(base + ["--out", str(out / f"plain{k}"), "--no-rrd"]))
         rec.append(timed(base + ["--out", str(out / f"rec{k}")]))
-    p, r = statistics.median(plain), statistics.median(rec)
     rrd = sorted(out.glob("rec0/*.rrd"))
     size = rrd[0].stat().st_size / 1e6 if rrd else float("nan")
-    print(f"{name}: unrecorded {p:.2f} s, recorded {r:.2f} s, ratio {r / p:.2f} (target <= 1.5); "
-          f"medians of {repeat}: unrecorded {', '.join(f'{x:.2f}' for x in plain)}; recorded "
-          f"{', '.join(f'{x:.2f}' for x in rec)}; {rrd[0].name if rrd else '-'} {size:.2f} MB")
+    for what, i in (("wall", 0), ("CPU", 1)):
+        p, r = statistics.median(x[i] for x in plain), statistics.median(x[i] for x in rec)
+        print(f"{name} [{what} time]: unrecorded {p:.2f} s, recorded {r:.2f} s, ratio {r / p:.2f} (target <= 1.5); "
+              f"each run: unrecorded {', '.join(f'{x[i]:.2f}' for x in plain)}; recorded "
+              f"{', '.join(f'{x[i]:.2f}' for x in rec)}")
+    print(f"  {rrd[0].name if rrd else '-'}: {size:.2f} MB")
 
 
 def breakdown(out: Path) -> None:

@@ -6,11 +6,14 @@ The measure of Kim et al. (Robotica 2011) with the conventions of docs/measure.m
 from graspsim.errors import GraspsimError, GraspsimWarning
 from graspsim.measure import (
     Contact,
+    Epsilon,
     FatalSpot,
     HelpingForce,
     ObjectWrenchSpace,
     Quality,
     Resistibility,
+    epsilon_l1,
+    epsilon_linf,
     grasp_quality,
     grasp_quality_many,
     gws_volume,
@@ -23,7 +26,7 @@ from graspsim.measure import (
 __version__ = "0.1.0"
 
 __all__ = [
-    "Contact", "FatalSpot", "GraspsimError", "GraspsimWarning", "HelpingForce", "ObjectWrenchSpace",
-    "Quality", "Resistibility", "__version__", "grasp_quality", "grasp_quality_many", "gws_volume", "inscribed_ball",
-    "is_force_closure", "reference_quality", "resistibility",
+    "Contact", "Epsilon", "FatalSpot", "GraspsimError", "GraspsimWarning", "HelpingForce", "ObjectWrenchSpace",
+    "Quality", "Resistibility", "__version__", "epsilon_l1", "epsilon_linf", "grasp_quality", "grasp_quality_many",
+    "gws_volume", "inscribed_ball", "is_force_closure", "reference_quality", "resistibility",
 ]

@@ -118,14 +118,18 @@ class OwsCache:
 
     ``hits`` and ``misses`` count this object's lookups, ``rebuilt`` the damaged entries replaced.
     writable : False to only read (no entry is written); None (default) to find out on the first write.
+    report_damaged : warn about damaged entries (a sweep's workers of a read-only cache leave that to the
+        main process, which met every entry first).
     """
 
-    def __init__(self, folder: str | Path | None = None, *, writable: bool | None = None) -> None:
+    def __init__(self, folder: str | Path | None = None, *, writable: bool | None = None,
+                 report_damaged: bool = True) -> None:
         self.folder = Path(folder) if folder is not None else default_cache_dir()
         self.hits = 0
         self.misses = 0
         self.rebuilt = 0
         self.writable = writable
+        self.report_damaged = report_damaged
         self._reported: set[str] = set()
 
     def path(self, key: str) -> Path:
@@ -205,7 +209,8 @@ class OwsCache:
         if damaged is not None:
             self.rebuilt += 1
             fate = "rebuilt and rewritten" if saved else "rebuilt (not rewritten: the folder cannot be written)"
-            self._warn(f"damaged:{key}", f"OWS cache entry {path} was unusable ({damaged}): {fate}")
+            if self.report_damaged:
+                self._warn(f"damaged:{key}", f"OWS cache entry {path} was unusable ({damaged}): {fate}")
         return ows
 
     def _load(self, path: Path, key: str, tm):
@@ -240,7 +245,10 @@ class OwsCache:
         _check_consistent(arrays, mode)
         for a in arrays.values():
             a.setflags(write=False)
-        return ObjectWrenchSpace(**arrays, mode=mode, closed=closed, mesh=tm)
+        try:
+            return ObjectWrenchSpace(**arrays, mode=mode, closed=closed, mesh=tm)
+        except TypeError as exc:  # the OWS class changed its fields: a stale layout, not damage
+            raise DamagedEntry(f"written for another ObjectWrenchSpace layout ({exc})") from exc
 
     def _save(self, path: Path, key: str, ows) -> bool:
         """Write the entry atomically; False (one warning) when the folder cannot be written."""
@@ -308,16 +316,17 @@ def _check_consistent(a: dict[str, np.ndarray], mode: str) -> None:
 _ACTIVE: OwsCache | None = None
 
 
-def use_cache(folder: str | Path | None | bool = True, *, writable: bool | None = None) -> OwsCache | None:
+def use_cache(folder: str | Path | None | bool = True, *, writable: bool | None = None,
+              report_damaged: bool = True) -> OwsCache | None:
     """Turn the process-wide OWS cache on (``True``: the default folder; a path: that folder) or off (``False``/None).
 
-    writable : False to only read the cache (see :class:`OwsCache`).
+    writable, report_damaged : see :class:`OwsCache`.
     """
     global _ACTIVE
     if folder is False or folder is None:
         _ACTIVE = None
     else:
-        _ACTIVE = OwsCache(None if folder is True else folder, writable=writable)
+        _ACTIVE = OwsCache(None if folder is True else folder, writable=writable, report_damaged=report_damaged)
     return _ACTIVE
 
 

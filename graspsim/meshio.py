@@ -60,27 +60,28 @@ def oriented(mesh, label: str = "mesh", stacklevel: int = 2, warn: bool = True):
     v = np.asarray(mesh.vertices, dtype=float)
     f = np.asarray(mesh.faces, dtype=np.int64)
     res = orient_outward(v, f)
-    faces = res.faces
-    if not res.flipped.any() or res.flipped.all():
-        tri = v[faces]
-        volume = float(np.einsum("ij,ij->", tri[:, 0], np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])))
-        if volume >= 0:
-            return mesh if not res.flipped.any() else make_trimesh(v, faces)
-        return make_trimesh(v, faces[:, ::-1])  # inward as a whole: inverted, silently
-    if not warn:
-        return make_trimesh(v, faces)
+    faces, flipped = res.faces, res.flipped
+    tri = v[faces]
+    volume = float(np.einsum("ij,ij->", tri[:, 0], np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])))
+    if volume < 0:  # inward as a whole (one body, or all of them)
+        faces, flipped = faces[:, ::-1], ~flipped
+    if not flipped.any():
+        return mesh
+    repaired = make_trimesh(v, faces)
+    if not warn or flipped.all():  # asked for, or only inverted as a whole: silently
+        return repaired
     parts = []
     if res.inconsistent:
         parts.append(f"{res.inconsistent} of {len(f)} faces were wound against their neighbours")
     if res.inverted_bodies:
         parts.append(f"{res.inverted_bodies} of {res.bodies} bodies were wound inward")
     warnings.warn(
-        f"{label} is closed but {' and '.join(parts)}: flipped {int(res.flipped.sum())} face(s) "
-        "(consistent, outward winding; a given mesh object is not modified)",
+        f"{label} is closed but {' and '.join(parts) or 'its winding was inconsistent'}: flipped "
+        f"{int(flipped.sum())} face(s) (consistent, outward winding; a given mesh object is not modified)",
         WindingRepairedWarning,
         stacklevel=stacklevel + 1,
     )
-    return make_trimesh(v, faces)
+    return repaired
 
 
 def as_trimesh(mesh):

@@ -6,6 +6,7 @@ import trimesh
 
 from graspsim import Contact, ObjectWrenchSpace, grasp_quality
 from graspsim.cache import ARRAYS, OwsCache, active_cache, default_cache_dir, ows_key, use_cache
+from graspsim.errors import CacheWarning
 from graspsim.scenario import parse_scenario
 from graspsim.sweep.measure_step import build_ows
 
@@ -70,7 +71,8 @@ def test_corrupt_entry_is_rebuilt(tmp_path):
     cache.from_mesh(box())
     (entry,) = (tmp_path / "ows").glob("*.npz")
     entry.write_bytes(b"not a zip file")
-    ows = cache.from_mesh(box())
+    with pytest.warns(CacheWarning, match="unusable"):
+        ows = cache.from_mesh(box())
     assert cache.misses == 2 and cache.hits == 0
     assert_same_ows(ows, ObjectWrenchSpace.from_mesh(box()))
     assert OwsCache(tmp_path).from_mesh(box()) is not None  # the rewritten entry reads back

@@ -34,7 +34,7 @@ def test_mesh_key_is_the_content():
 
 
 def test_cache_is_keyed_by_content_and_never_computes_in_tests(tmp_path, monkeypatch):
-    monkeypatch.setenv("GRASPSIM_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("GRASPSIM_CACHE", str(tmp_path))
 
     def no_coacd(*a, **k):
         raise AssertionError("CoACD must not run here")

@@ -58,6 +58,14 @@ def test_linf_in_2d_equals_enumeration():
           g.Contact([0.0, 0.03], [-1, 0], 0.3, 1.0)]
     ref = g.inscribed_ball(ows, cs)
     assert ref > 0 and abs(epsilon_linf(ows, cs).value - ref) <= 1e-9 * ref
+    # kilonewtons: both scale the forces by a power of two inside and back (M-like homogeneity)
+    big = [c.replace(max_force=c.max_force * 3e3) for c in cs]
+    ref = g.inscribed_ball(ows, big)
+    assert abs(ref - 3e3 * g.inscribed_ball(ows, cs)) <= 1e-9 * ref
+    assert abs(epsilon_linf(ows, big).value - ref) <= 1e-9 * ref
+    assert abs(epsilon_l1(ows, big, forces="max").value - 3e3 * epsilon_l1(ows, cs, forces="max").value) <= 1e-9 * ref
+    e_big, e = epsilon_l1(ows, big).value, epsilon_l1(ows, cs).value
+    assert abs(e_big - e) <= 1e-12 * e  # unit normal forces: max_force plays no part
 
 
 def test_l1_force_closure_equals_the_qhull_facets_graspit_uses():
@@ -140,9 +148,11 @@ def test_bad_arguments():
         epsilon_l1(ows, cs, torque_scale=-1.0)
     with pytest.raises(errors.InvalidInputError, match="max_radius"):
         epsilon_linf(ows, cs, torque_scale="radius")
+    with pytest.raises(errors.InvalidTypeError, match="boolean"):
+        epsilon_l1(ows, cs, torque_scale=True)
     with pytest.raises(errors.InvalidInputError, match="forces"):
         epsilon_l1(ows, cs, forces="sum")
-    with pytest.raises(errors.InvalidInputError, match="non-empty"):
+    with pytest.raises(errors.InvalidInputError, match="at least one contact"):
         epsilon_l1(ows, [])
     with pytest.raises(errors.InvalidEdgesError):
         epsilon_linf(ows, cs, edges=2)

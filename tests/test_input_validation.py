@@ -383,6 +383,7 @@ API_CASES = {
                                errors.ContactOffSurfaceError, "from the surface"),
     "a point at 1e300 m": (lambda: g.grasp_quality(OWS, _off(0, [-1e300, 0, 0]), surface_tol=float("inf")),
                            errors.InvalidInputError, "unit"),
+    "friction 1e8": (lambda: g.Contact([0, 0, 0], [0, 0, 1], 1e8), errors.InvalidFrictionError, "at most 10000"),
     "NaN friction": (lambda: g.Contact([0, 0, 0], [0, 0, 1], float("nan")), errors.NonFiniteError, "finite"),
     "inf max_force": (lambda: g.Contact([0, 0, 0], [0, 0, 1], 0.3, float("inf")), errors.NonFiniteError, "finite"),
     "-0 max_force": (lambda: g.Contact([0, 0, 0], [0, 0, 1], 0.3, -0.0), errors.InvalidForceError, "> 0"),

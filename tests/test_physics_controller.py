@@ -16,7 +16,7 @@ from graspsim import Contact, ObjectWrenchSpace, grasp_quality
 from graspsim.cli import main
 from graspsim.errors import InvalidInputError
 from graspsim.physics import SimSettings, point_finger_scene, push, settle
-from graspsim.physics.check import applicable_reference
+from graspsim.physics.check import applicable_reference, gravity_wrench
 from graspsim.physics.controller import facet_normals, solve_forces
 from graspsim.physics.harness import settle_status
 from graspsim.physics.search import resolving_hold
@@ -183,3 +183,18 @@ def test_hold_is_long_enough_to_see_a_small_unbalance():
     # an unbalanced 5 % of the push moves the free object by 4 x slip_distance in that time
     assert 0.5 * 0.05 * 0.017 / 0.072 * t * t == pytest.approx(4 * s.slip_distance, rel=1e-6)
     assert resolving_hold(0.072, 0.017, s.with_(resolution=0.0)) == s.hold_s
+
+
+def test_gravity_reference_shifts_the_lp_by_the_weight(fatal):
+    cs, q, com = fatal
+    u = q.fatal.force / q.value
+    p = np.asarray(q.fatal.point, float)
+    z = np.concatenate([u, np.cross(p, u)])
+    # a constant wrench along the push's own wrench uses up that much of it
+    assert resist(cs, p, u, edges=32, offset=0.3 * q.value * z) == pytest.approx(0.7 * q.value, rel=1e-6)
+    box = _box()
+    w = gravity_wrench(box, 200.0, np.eye(3))
+    np.testing.assert_allclose(w[:3], [0.0, 0.0, -9.81 * 0.2])          # 0.2 kg box
+    np.testing.assert_allclose(w[3:], np.cross(box.center_mass, w[:3]))
+    assert applicable_reference(1.0, 0.9, 0.01, rho_gravity=0.95) == ("torque+gravity", 0.9)
+    assert applicable_reference(1.0, 0.95, 0.01, rho_gravity=0.95) == ("gravity", 0.95)

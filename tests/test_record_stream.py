@@ -231,3 +231,26 @@ def test_a_viewer_that_exits_at_once_is_an_error(tmp_path, monkeypatch, capsys):
     assert proc.poll() is None
     proc.kill()
     proc.wait(timeout=5)
+
+
+@needs_rerun
+def test_view_serve_serves_finished_recordings_until_ctrl_c(tmp_path):
+    rrd = tmp_path / "grasp.rrd"
+    assert main(["measure", str(REPO / "scenarios" / "grasp_rook.toml"), "--rrd", str(rrd)]) == 0
+    grpc, web = free_port(), free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "graspsim", "view", str(rrd), "--serve", "--grpc-port", str(grpc),
+                             "--web-port", str(web)], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                            env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    try:
+        first = proc.stdout.readline() + proc.stdout.readline()
+        assert f"http://127.0.0.1:{web}/?url=" in first, first
+        wait_port(web, proc)
+        got = download(grpc_url("127.0.0.1", grpc), tmp_path / "dl",
+                       lambda r: rows_of(r, "/world/object/mesh", "Mesh3D:vertex_colors") >= 1)
+        assert got == chunks(rrd)            # the served recording is the file
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=WAIT_S) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=5)

@@ -19,6 +19,8 @@ import pytest
 import trimesh
 
 import graspsim.commands.measure  # noqa: F401 - imported before dropping privileges (see unprivileged)
+import graspsim.parallel.local  # noqa: F401
+import graspsim.parallel.worker  # noqa: F401
 import graspsim.record  # noqa: F401
 import graspsim.sweep  # noqa: F401
 import tqdm  # noqa: F401
@@ -310,12 +312,12 @@ def _rows_in(path):
         return 0
 
 
-def _start_sweep(tmp_path, n=30):
+def _start_sweep(tmp_path, n=30, executor="local"):
     f = tmp_path / "big.toml"
     f.write_text(PLANAR.format(n=n))
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "graspsim", "sweep", str(f), "--out", str(out), "--workers", "2",
-           "--no-progress", "--no-cache"]
+           "--no-progress", "--no-cache", "--executor", executor]
     # output to files, not pipes: an orphan holding a pipe would hang the test instead of failing it
     proc = subprocess.Popen(cmd, stdout=(tmp_path / "stdout").open("w"), stderr=(tmp_path / "stderr").open("w"))
     deadline = time.monotonic() + 60
@@ -335,8 +337,11 @@ def _wait_gone(pids, seconds=5.0):
 
 
 @POSIX
-def test_sigkill_of_the_main_process_leaves_no_orphan(tmp_path):
-    _, _, _, proc, kids = _start_sweep(tmp_path)
+@pytest.mark.parametrize("executor", ["local", "ray"])
+def test_sigkill_of_the_main_process_leaves_no_orphan(tmp_path, executor):
+    if executor == "ray":
+        pytest.importorskip("ray", reason="ray is not installed (pip install 'graspsim[ray]')")
+    _, _, _, proc, kids = _start_sweep(tmp_path, executor=executor)
     os.kill(proc.pid, signal.SIGKILL)  # only the main process: its children must follow by themselves
     proc.wait(timeout=30)
     try:
@@ -434,3 +439,27 @@ def test_results_csv_has_one_error_column(tmp_path):
 def test_output_error_is_a_graspsim_error():
     with pytest.raises(OutputError):
         ResultStore.prepare_folder("/proc/graspsim-no-such-folder/x")
+
+
+@POSIX
+def test_sigterm_of_graspsim_run_marks_meta_interrupted(tmp_path):
+    import json
+
+    f = tmp_path / "s.toml"
+    f.write_text(PLANAR.format(n=40))
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "graspsim", "run", str(f), "--out", str(out), "--no-progress",
+                             "--no-rrd", "--no-plots"], stdout=(tmp_path / "o").open("w"),
+                            stderr=(tmp_path / "e").open("w"))
+    deadline = time.monotonic() + 60
+    csv_path = out / "results.csv"
+    while proc.poll() is None and time.monotonic() < deadline:
+        if csv_path.is_file() and csv_path.read_text().count("\n") > 20:
+            break
+        time.sleep(0.01)
+    os.kill(proc.pid, signal.SIGTERM)
+    proc.wait(timeout=30)
+    meta = json.loads((out / "meta.json").read_text())
+    lines = csv_path.read_text().count("\n") - 1
+    assert proc.returncode == 130 and meta["status"] == "interrupted", ((tmp_path / "e").read_text(), meta)
+    assert 20 <= meta["steps_done"] == lines < 1600

@@ -7,7 +7,6 @@ numbers (1e-12 relative; in practice bit for bit). Plus: lazy parameter points (
 
 import math
 import os
-import signal
 import sqlite3
 import subprocess
 import sys
@@ -96,14 +95,15 @@ def killed_and_resumed(f, out):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
     code = "import sys, sweep_slow_step; from graspsim.cli import main; sys.exit(main(sys.argv[1:]))"
     kills = []
-    for n, (workers, target) in enumerate([(1, 6), (2, 13), (1, 19), (2, None)]):
+    for workers, more in [(1, 5), (2, 6), (1, 5), (2, None)]:
         cmd = [sys.executable, "-c", code, "sweep", str(f), "--out", str(out), "--workers", str(workers),
                "--no-progress", "--no-cache"]
         proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        if target is None:
+        if more is None:
             stdout, stderr = proc.communicate(timeout=120)
             assert proc.returncode == 0, stderr.decode()
             return kills, stdout.decode()
+        target = _rows_in(out / FILENAME) + more  # kill once this run has stored a few rows of its own
         deadline = time.monotonic() + 60
         while _rows_in(out / FILENAME) < target and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.005)
@@ -126,7 +126,7 @@ def test_numbers_do_not_depend_on_workers_chunking_or_kills(scenario_file, tmp_p
     assert_same(stored(tmp_path / "two", sc), ref, "2 workers vs 1")
 
     kills, last = killed_and_resumed(scenario_file, tmp_path / "killed")
-    assert kills == sorted(kills) and 0 < kills[0] and kills[-1] < STEPS, kills
+    assert kills == sorted(kills) and 0 < kills[0] < kills[1] < kills[2] < STEPS, kills
     assert "skipped (already stored)" in last
     assert_same(stored(tmp_path / "killed", sc), ref, f"killed at {kills} rows and resumed vs 1 worker")
     with ResultStore.open(tmp_path / "killed", create=False) as st:
@@ -200,3 +200,29 @@ parameters = [{ name = "s", start = -0.01, stop = 0.01, steps = 1000000000 }]
                             "contacts": [{"point": [0.0, 0.025], "path": {"parameter": "s", "direction": [1, 0]}}],
                             "sweep": {"parameters": [{"name": "s", "start": -0.01, "stop": 0.013, "steps": 47}]}})
     assert [p["s"] for p in small.sweep.points()] == np.linspace(-0.01, 0.013, 47).tolist()
+
+
+def test_ray_executor_gives_the_same_numbers(scenario_file, tmp_path):
+    ray = pytest.importorskip("ray", reason="ray is not installed (pip install 'graspsim[ray]')")
+    sc = load_scenario(scenario_file)
+    run_sweeps([sc], tmp_path / "one", executor=make_executor("local", 1), progress=False)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        s = run_sweeps([sc], tmp_path / "ray", executor=make_executor("ray", 2), progress=False)
+    finally:
+        ray.shutdown()
+    assert (s.done, s.executor) == (STEPS, "ray")
+    assert_same(stored(tmp_path / "ray", sc), stored(tmp_path / "one", sc), "ray, 2 workers vs local, 1")
+
+
+@pytest.mark.parametrize("value, message", [(0, "must be >= 1"), (True, "must be an integer"),
+                                            (2.5, "must be an integer")])
+def test_warm_start_chain_is_checked(scenario_file, value, message):
+    from graspsim.errors import ScenarioError
+
+    text = scenario_file.read_text().replace(f"warm_start_chain = {CHAIN}",
+                                             f"warm_start_chain = {str(value).lower()}")
+    bad = scenario_file.with_name("bad.toml")
+    bad.write_text(text)
+    with pytest.raises(ScenarioError, match=rf"warm_start_chain: {message}"):
+        load_scenario(bad)

@@ -100,7 +100,7 @@ def test_a_target_on_a_convex_edge_keeps_the_sphere_normal():
 
 @pytest.fixture()
 def slot_robot(tmp_path, monkeypatch):
-    monkeypatch.setenv("GRASPSIM_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("GRASPSIM_CACHE", str(tmp_path))
     mesh = slotted_box()
     save(slot_decomposition(mesh), tmp_path / "decomposition" / f"{mesh_key(mesh)[:32]}.npz")
     quat = np.array([np.cos(0.15), 0.0, 0.0, np.sin(0.15)])

@@ -27,7 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--edges", type=int, default=32, help="pyramid edges for M (default 32)")
     parser.add_argument("--every", type=int, default=1, help="check every N-th step only (default 1)")
-    parser.add_argument("--gravity", action="store_true", help="simulate with gravity (default off)")
+    parser.add_argument("--gravity", action="store_true",
+                        help="simulate with gravity; the reference then holds the weight too (default off)")
     parser.add_argument("--controller", choices=("force", "servo", "both"), default="force",
                         help="finger controller: force (force-optimal torque control, default), servo "
                              "(position servos), both (side by side)")

@@ -4,12 +4,14 @@ from graspsim.measure.baselines import gws_volume, inscribed_ball
 from graspsim.measure.batch import grasp_quality_many
 from graspsim.measure.closure import is_force_closure
 from graspsim.measure.contact import Contact
+from graspsim.measure.epsilon import Epsilon, epsilon_l1, epsilon_linf
 from graspsim.measure.ows import ObjectWrenchSpace
 from graspsim.measure.quality import FatalSpot, HelpingForce, Quality, grasp_quality
 from graspsim.measure.reference import reference_quality
 from graspsim.measure.resistibility import Resistibility, resistibility
 
 __all__ = [
-    "Contact", "FatalSpot", "HelpingForce", "ObjectWrenchSpace", "Quality", "Resistibility",
-    "grasp_quality", "grasp_quality_many", "gws_volume", "inscribed_ball", "is_force_closure", "reference_quality", "resistibility",
+    "Contact", "Epsilon", "FatalSpot", "HelpingForce", "ObjectWrenchSpace", "Quality", "Resistibility",
+    "epsilon_l1", "epsilon_linf", "grasp_quality", "grasp_quality_many", "gws_volume", "inscribed_ball",
+    "is_force_closure", "reference_quality", "resistibility",
 ]

@@ -47,7 +47,9 @@ def grasp_quality_many(
     if not isinstance(negative, str) or negative not in NEGATIVE_SETS:
         raise InvalidInputError(f"negative must be one of {list(NEGATIVE_SETS)}, got {negative!r}")
     if isinstance(grasps, (str, bytes, dict)) or not hasattr(grasps, "__iter__"):
-        raise InvalidTypeError(f"grasps must be a sequence of grasps (sequences of Contact), got {type(grasps).__name__}")
+        raise InvalidTypeError(
+            f"grasps must be a sequence of grasps (sequences of Contact), got {type(grasps).__name__}"
+        )
     grasps = [_prefixed(g, _q.contact_list, cs) for g, cs in enumerate(grasps)]
     if not grasps:
         return []

@@ -19,6 +19,11 @@ from graspsim.errors import (
 from graspsim.measure.tolerances import tol
 
 
+#: the largest accepted friction coefficient: M at 1e4 equals the literal route to 1e-15; beyond
+#: 1e5 the LPs lose accuracy and at 3e6 HiGHS fails (docs/errors.md)
+MAX_FRICTION = 1e4
+
+
 def as_vector(value, name: str, dims: tuple[int, ...] = (2, 3)) -> np.ndarray:
     """A finite float vector of one of the sizes ``dims``, or a clear error.
 
@@ -84,6 +89,11 @@ class Contact:
         mu = _number(self.friction, "friction")
         if mu < 0:
             raise InvalidFrictionError(f"friction must be >= 0, got {mu}")
+        if mu > MAX_FRICTION:
+            raise InvalidFrictionError(
+                f"friction must be at most {MAX_FRICTION:g}, got {mu:g} (a friction cone that wide is a "
+                "half-space for the measure; the LPs lose accuracy beyond it)"
+            )
         force = _number(self.max_force, "max_force")
         if force <= 0:
             raise InvalidForceError(f"max_force must be > 0 newtons, got {force}")

@@ -45,11 +45,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from graspsim.errors import InvalidInputError, SolverError
-from graspsim.measure.contact import Contact, as_vector
+from graspsim.errors import InvalidInputError, InvalidTypeError, SolverError
+from graspsim.measure.closure import force_closure_of
+from graspsim.measure.contact import as_vector
 from graspsim.measure.forces import ForceModel, force_model
-from graspsim.measure.gauge import GaugeSolver
 from graspsim.measure.ows import ObjectWrenchSpace
+from graspsim.measure.quality import contact_list, drop_negligible, force_scale, prepare, scaled_contacts
 from graspsim.measure.tolerances import tol
 
 FORCE_MODES = ("unit", "max")
@@ -83,75 +84,90 @@ class Epsilon:
         return float(self.value)
 
 
-def epsilon_l1(ows_or_origin, contacts, edges: int = 8, torque_scale="max_radius", forces: str = "unit") -> Epsilon:
+def epsilon_l1(ows_or_origin, contacts, edges: int = 8, torque_scale="max_radius", forces: str = "unit", *,
+               surface_tol: float | None = None) -> Epsilon:
     """The Ferrari-Canny L1 epsilon of GraspIt! and Dex-Net, signed (module docstring).
 
     ows_or_origin : an :class:`ObjectWrenchSpace` (its torque origin; needed for
-    ``torque_scale="max_radius"``) or a torque origin (2 or 3 numbers). contacts : the
-    grasp's :class:`Contact` values. edges : friction pyramid edges (3D; 2D uses 2).
-    torque_scale : ``"max_radius"`` (default, GraspIt!), a length in metres, or None.
-    forces : ``"unit"`` (unit normal force per contact, default) or ``"max"`` (``max_force``).
+    ``torque_scale="max_radius"``; the contacts are then checked against its surface, as
+    in :func:`graspsim.grasp_quality`) or a bare torque origin (2 or 3 numbers, no check).
+    contacts : the grasp's :class:`Contact` values. edges : friction pyramid edges (3D; 2D
+    uses 2). torque_scale : ``"max_radius"`` (default, GraspIt!), a length in metres, or
+    None. forces : ``"unit"`` (unit normal force per contact, default) or ``"max"`` (each
+    contact's ``max_force``). surface_tol : as in :func:`graspsim.grasp_quality`.
     """
     t0 = time.perf_counter()
-    model, lam = _setup(ows_or_origin, contacts, edges, torque_scale)
-    if forces not in FORCE_MODES:
+    if not isinstance(forces, str) or forces not in FORCE_MODES:
         raise InvalidInputError(f"forces must be one of {list(FORCE_MODES)}, got {forces!r}")
+    model, lam, scale = _setup(ows_or_origin, contacts, edges, torque_scale, surface_tol,
+                               drop=forces == "max")
     P = _scaled(model, lam, unit=forces == "unit")
-    V = np.vstack(P)
-    value, fc, degenerate, rank, n = _signed_hull_distance(V)
+    value, fc, degenerate, rank, n = _signed_hull_distance(np.vstack(P))
+    if forces == "max":
+        value *= scale
     return Epsilon(value, "L1", fc, degenerate, rank, lam, n, time.perf_counter() - t0)
 
 
-def epsilon_linf(ows_or_origin, contacts, edges: int = 8, torque_scale=None) -> Epsilon:
+def epsilon_linf(ows_or_origin, contacts, edges: int = 8, torque_scale=None, *,
+                 surface_tol: float | None = None) -> Epsilon:
     """The L-infinity ball of the bounded a-GWS ``H<=`` (eq. 5), without Minkowski enumeration.
 
-    Equal to :func:`graspsim.inscribed_ball` (same ``torque_scale`` meaning, default None);
-    0 for a grasp that is not force closure (0 is on the boundary of ``H<=`` then).
+    Equal to :func:`graspsim.inscribed_ball` (the same ``torque_scale`` meaning, default
+    None; the same contact checks and force scaling); 0 for a grasp that is not force
+    closure (0 is on the boundary of ``H<=`` then).
     """
     t0 = time.perf_counter()
-    model, lam = _setup(ows_or_origin, contacts, edges, torque_scale)
+    model, lam, scale = _setup(ows_or_origin, contacts, edges, torque_scale, surface_tol, drop=True)
     P = _scaled(model, lam, unit=False)
     W = np.vstack(P)
     dw = model.dw
     rank = int(np.linalg.matrix_rank(W, tol=tol.rank * max(np.linalg.norm(W, 2), 1e-300)))
-    if rank < dw or not _force_closure(model):
+    if rank < dw or not force_closure_of(model):
         return Epsilon(0.0, "Linf", False, rank < dw, rank, lam, 0, time.perf_counter() - t0)
     value, n = _linf_radius(P, dw)
-    return Epsilon(value, "Linf", True, False, rank, lam, n, time.perf_counter() - t0)
+    return Epsilon(value * scale, "Linf", True, False, rank, lam, n, time.perf_counter() - t0)
 
 
 # ------------------------------------------------------------------ set-up
-def _setup(ows_or_origin, contacts, edges, torque_scale) -> tuple[ForceModel, float]:
+def _setup(ows_or_origin, contacts, edges, torque_scale, surface_tol, drop: bool):
+    """(force model, torque length, force scale): the forces divided by a power of two near the
+    largest (exact; results are scaled back), negligible contacts left out when ``drop``
+    (as :func:`graspsim.inscribed_ball` does), the contacts checked when the object is given."""
+    contacts = contact_list(contacts)
+    s = force_scale(contacts)
+    contacts = scaled_contacts(contacts, s)
     if isinstance(ows_or_origin, ObjectWrenchSpace):
         origin = ows_or_origin.origin
+        model = prepare(ows_or_origin, contacts, edges, surface_tol, scaled=True)
+        rest = drop_negligible(contacts, s) if drop else contacts
+        if rest is not contacts:
+            model = prepare(ows_or_origin, rest, edges, surface_tol, scaled=True, check=False)
     else:
         origin = as_vector(ows_or_origin, "origin")
-    contacts = list(contacts)
-    if not contacts or not all(isinstance(c, Contact) for c in contacts):
-        raise InvalidInputError("contacts must be a non-empty sequence of graspsim.Contact values")
-    model = force_model(contacts, origin, edges)
+        rest = drop_negligible(contacts, s) if drop else contacts
+        model = force_model(rest, origin, edges)
+    accepted = "accepted: 'max_radius', a positive length in metres, or None"
     if isinstance(torque_scale, str):
         if torque_scale != "max_radius":
-            raise InvalidInputError(f"torque_scale must be 'max_radius', a positive length or None, got {torque_scale!r}")
+            raise InvalidInputError(f"torque_scale must be 'max_radius', got {torque_scale!r}; {accepted}")
         if not isinstance(ows_or_origin, ObjectWrenchSpace):
-            raise InvalidInputError("torque_scale='max_radius' needs the object (an ObjectWrenchSpace), not a bare origin")
+            raise InvalidInputError(
+                "torque_scale='max_radius' needs the object (an ObjectWrenchSpace), not a bare origin; "
+                "give a length in metres instead"
+            )
         lam = float(np.linalg.norm(ows_or_origin.vertices - origin, axis=1).max())
     elif torque_scale is None:
         lam = 1.0
     else:
+        if isinstance(torque_scale, (bool, np.bool_)):
+            raise InvalidTypeError(f"torque_scale must not be a boolean, got {torque_scale!r}; {accepted}")
         try:
             lam = float(torque_scale)
         except (TypeError, ValueError) as exc:
-            raise InvalidInputError(f"torque_scale must be 'max_radius', a positive length or None, got {torque_scale!r}") from exc
+            raise InvalidTypeError(f"torque_scale must be a number, got {torque_scale!r}; {accepted}") from exc
         if not np.isfinite(lam) or lam <= 0:
-            raise InvalidInputError(f"torque_scale must be a positive length in metres, got {torque_scale!r}")
-    return model, lam
-
-
-def _force_closure(model: ForceModel) -> bool:
-    """The measure's own test (full rank and an internal force strictly inside every pyramid)."""
-    solver = GaugeSolver(model)
-    return bool(solver.full_rank and solver.center()[0] > tol.zero * model.scale)
+            raise InvalidInputError(f"torque_scale must be a positive length in metres, got {torque_scale!r}; {accepted}")
+    return model, lam, s
 
 
 def _scaled(model: ForceModel, lam: float, unit: bool) -> list[np.ndarray]:

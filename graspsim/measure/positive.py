@@ -39,9 +39,14 @@ class _Policy:
         viol = (self.Q @ DT).max(axis=0)
         return lo, lo + np.maximum(viol, 0.0)
 
-    def leaf_upper(self, tree: WrenchTree) -> np.ndarray:
-        lo = self.t @ tree.centers_t + np.abs(self.t) @ tree.halves_t
-        return lo + np.maximum(tree.max_dot(self.Q), 0.0)
+    def leaf_upper(self, tree: WrenchTree, leaves: np.ndarray | None = None) -> np.ndarray:
+        """Upper bounds on gamma over whole leaves (all, or the given ones)."""
+        if leaves is None:
+            C, R = tree.centers_t, tree.halves_t
+        else:
+            C, R = tree.centers_t[:, leaves], tree.halves_t[:, leaves]
+        lo = self.t @ C + np.abs(self.t) @ R
+        return lo + np.maximum((self.Q @ C + np.abs(self.Q) @ R).max(axis=0), 0.0)
 
 
 def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchTree | None = None) -> tuple[float, int]:
@@ -101,10 +106,20 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
                 continue
             pol = solve_at(int(pts[np.argmax(ub)]))
             if pol is not None:
-                lo = pol.t @ DT  # its facet bounds every point from below (cheap: K x dw)
-                j = int(np.argmax(lo))
-                raise_low(lo[j], j)
-                leaf_ub = np.minimum(leaf_ub, pol.leaf_upper(tree))
+                # only live leaves matter: a dead leaf's points are bounded below the best
+                # lower bound, which only rises, so they can neither raise it nor come back
+                live = np.flatnonzero(leaf_ub > state["low"] * (1.0 + tol.prune))
+                if 4 * live.size > leaf_ub.size:
+                    lo = pol.t @ DT  # its facet bounds every point from below
+                    j = int(np.argmax(lo))
+                    raise_low(lo[j], j)
+                    leaf_ub = np.minimum(leaf_ub, pol.leaf_upper(tree))
+                elif live.size:
+                    pts = tree.points(live)
+                    lo = pol.t @ DT[:, pts]
+                    j = int(np.argmax(lo))
+                    raise_low(lo[j], pts[j])
+                    leaf_ub[live] = np.minimum(leaf_ub[live], pol.leaf_upper(tree, live))
         live = np.flatnonzero(leaf_ub > state["low"] * (1.0 + tol.prune))
         alive = tree.points(live)
         if state["k"] >= 0 and tree.leaf_of[state["k"]] not in set(live.tolist()):

@@ -1,8 +1,9 @@
 """Parallel, resumable sweeps: work splitting, executors (in-process, process pool, Ray) and the driver.
 
 Pipeline: scenarios -> :func:`make_jobs` (one per scenario hash) ->
-:func:`pending_tasks` (steps not yet in the store) -> an executor ->
-outcomes appended to the :class:`graspsim.store.ResultStore`. See docs/sweeps.md.
+:func:`pending_tasks` (warm-start chains with steps not yet in the store) -> an
+executor -> outcomes appended to the :class:`graspsim.store.ResultStore`, under
+the folder's lock; workers die with the main process. See docs/sweeps.md.
 """
 
 from graspsim.parallel.sweeps import SweepSummary, make_executor, run_sweeps

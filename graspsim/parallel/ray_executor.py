@@ -7,6 +7,10 @@ first use only. ``address`` joins a running cluster (``"auto"``, or
 worker process builds a job's step on first use and keeps it. Mesh files are
 read by the workers at the path the scenario names, so a multi-node cluster
 needs them on a shared filesystem (or the same path on every node).
+
+A local instance started here is shut down at the end, on Ctrl-C and on
+SIGTERM; a :class:`~graspsim.parallel.reaper.Reaper` kills what is left of it
+if this process is killed outright (SIGKILL).
 """
 
 from __future__ import annotations
@@ -59,12 +63,24 @@ class RayExecutor:
         ray = import_ray()
         started_here = False
         env = {"env_vars": worker.single_thread_env()}
+        import signal
+        import threading
+
+        main_thread = threading.current_thread() is threading.main_thread()
+        sigterm = signal.getsignal(signal.SIGTERM) if main_thread else None
         if not ray.is_initialized():
             if self.address:
                 ray.init(address=self.address, runtime_env=env, log_to_driver=False)
             else:
                 ray.init(num_cpus=self.workers, runtime_env=env, include_dashboard=False, log_to_driver=False)
             started_here = True
+        reaper = None
+        if started_here and not self.address:
+            from graspsim.parallel.reaper import Reaper
+
+            reaper = Reaper()  # a SIGKILL of this process must not leave the local Ray instance's agents behind
+        if main_thread and sigterm is not None:
+            signal.signal(signal.SIGTERM, sigterm)  # ray.init installs its own: keep the sweep's (interrupted run)
         remote = ray.remote(num_cpus=1, max_retries=0)(_run_chunk_remote)
         running = []
         try:
@@ -91,3 +107,5 @@ class RayExecutor:
         finally:
             if started_here:
                 ray.shutdown()
+            if reaper is not None:
+                reaper.close()

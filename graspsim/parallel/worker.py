@@ -43,7 +43,9 @@ def init_worker(jobs: list[Job], cache_dir: str | None, cache_writable: bool | N
     os.environ.update(single_thread_env())
     from graspsim import cache
 
-    cache.use_cache(cache_dir if cache_dir is not None else False, writable=cache_writable)
+    # a read-only cache's damaged entries were reported by the main process (it built every step first)
+    cache.use_cache(cache_dir if cache_dir is not None else False, writable=cache_writable,
+                    report_damaged=cache_writable is not False)
     for job in jobs:
         for mod in job.modules:
             try:

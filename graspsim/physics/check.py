@@ -53,8 +53,10 @@ class GraspCheck:
 
     measure : [N] M with ``edges``. force_closure. rho_torque : [N] the fatal push's LP
     with normal AND joint-torque bounds (torque-limited fingers); rho_normal : [N] the
-    same LP with the normal bounds only (equals M). bound : "M" or "torque", which one
-    is the reference; reference : [N] its value. runs : one ControllerRun per controller
+    same LP with the normal bounds only (equals M). rho_gravity : [N] with gravity on, the
+    normal-bound LP that also holds the object's weight (nan when off; rho_torque then
+    holds it too). bound : "M", "torque", "gravity" or "torque+gravity", which one is the
+    reference; reference : [N] its value. runs : one ControllerRun per controller
     (empty when not force closure). corner : the fatal spot lies on a sharp edge or
     corner. mass : [kg]. collision : "hull" or "patches".
     """
@@ -69,6 +71,7 @@ class GraspCheck:
     bound: str = ""
     reference: float = float("nan")
     runs: tuple[ControllerRun, ...] = ()
+    rho_gravity: float = float("nan")
 
     @property
     def search(self) -> BreakingPush | None:
@@ -96,12 +99,24 @@ def fatal_is_corner(mesh, point: np.ndarray, face: int) -> bool:
     return bool(np.arccos(cos).max() > CORNER_ANGLE)
 
 
-def applicable_reference(measure: float, rho_torque: float, tol: float) -> tuple[str, float]:
+def applicable_reference(measure: float, rho_torque: float, tol: float,
+                         rho_gravity: float | None = None) -> tuple[str, float]:
     """("torque", rho_torque) where the joint-torque bound binds (``rho_torque < (1 - tol) M``),
-    else ("M", M): the push a hand within its torque limits can at best resist."""
-    if np.isfinite(rho_torque) and rho_torque < (1.0 - tol) * measure:
-        return "torque", float(rho_torque)
-    return "M", float(measure)
+    else ("M", M): the push a hand within its torque limits can at best resist. With gravity
+    (``rho_gravity``: the normal-bound LP that also holds the weight) the base is that LP and
+    the names are "gravity" / "torque+gravity" (``rho_torque`` then includes the weight too)."""
+    name, base = ("M", float(measure)) if rho_gravity is None else ("gravity", float(rho_gravity))
+    if np.isfinite(rho_torque) and rho_torque < (1.0 - tol) * base:
+        return ("torque" if rho_gravity is None else "torque+gravity"), float(rho_torque)
+    return name, base
+
+
+def gravity_wrench(mesh, density: float, rotation) -> np.ndarray:
+    """(6,) the object's weight as a wrench in the object frame about its origin
+    (world gravity -9.81 m/s^2 along z; mass and centre of mass of ``mesh`` at ``density``)."""
+    g = np.asarray(rotation, float).T @ np.array([0.0, 0.0, -9.81])
+    f = density * float(mesh.volume) * g
+    return np.concatenate([f, np.cross(np.asarray(mesh.center_mass, float), f)])
 
 
 def _settled_rho(sim, contacts, point, u, edges: int) -> float:
@@ -150,8 +165,11 @@ def check_grasp(robot, result, friction: float, settings: SimSettings | None = N
     lo = [f.torque_low for f in robot.fingers]
     hi = [f.torque_high for f in robot.fingers]
     rho_n = resist(contacts, point, u, edges=edges)
-    rho_t = resist(contacts, point, u, edges=edges, jacobians=jac, torque_low=lo, torque_high=hi, rotation=R)
-    bound, ref = applicable_reference(M, rho_t, s.bound_tol)
+    w_g = gravity_wrench(robot.mesh, s.density, R) if s.gravity else None
+    rho_g = resist(contacts, point, u, edges=edges, offset=w_g) if s.gravity else None
+    rho_t = resist(contacts, point, u, edges=edges, jacobians=jac, torque_low=lo, torque_high=hi, rotation=R,
+                   offset=w_g)
+    bound, ref = applicable_reference(M, rho_t, s.bound_tol, rho_g)
     runs, sim = [], None
     for name in names:
         sc = s.with_(controller=name)
@@ -164,4 +182,5 @@ def check_grasp(robot, result, friction: float, settings: SimSettings | None = N
             search = BreakingPush(0.0, 0.0, float("inf"), 0.0, float("nan"), False, True, True, ())
         runs.append(ControllerRun(name, st, search, rho_s))
     return GraspCheck(M, True, rho_t, rho_n, fatal_is_corner(robot.mesh, point, int(q.fatal.face)),
-                      float(sim.info["mass"]), sim.collision, bound, float(ref), tuple(runs))
+                      float(sim.info["mass"]), sim.collision, bound, float(ref), tuple(runs),
+                      float("nan") if rho_g is None else float(rho_g))

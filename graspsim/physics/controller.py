@@ -24,9 +24,10 @@ equilibrium cannot be met (normal or torque bounds), the controller takes the
 least-squares best effort inside the cone and bounds. Each finger's motors then get
 ``tau_i = J_i^T f_i + b_i`` (torque motors, ctrl = torque / gear, clipped to the limits).
 
-Where finger i touches: the MuJoCo contact between its tip geom and the object (the
-deepest one; position and normal from MuJoCo), else the tip sphere's point along
-``-n_i`` with ``n_i`` the planned contact normal carried with the object.
+Where finger i touches (:func:`touch_points`): the MuJoCo contacts between its tip geom
+and the object (position and normal from MuJoCo; several are averaged, weighted by the
+force each carried at the last step), else the tip sphere's point along ``-n_i`` with
+``n_i`` the planned contact normal carried with the object.
 
 Sensing assumed: object pose and velocity, the contact locations and normals, the
 applied push. Nothing here depends on the object: the fingers come from the scene's
@@ -124,7 +125,9 @@ def solve_forces(points, normals, com, wrench, friction, max_forces, jacobians, 
     points, normals : (n, 3) world [m], outward unit normals. com : (3,) [m]. wrench : (6,)
     [N, N m] the disturbance about ``com`` (world). friction : mu (scalar or (n,)).
     max_forces : (n,) F_i [N]. jacobians : n arrays (3, k_i). torque_low/high : n arrays
-    (k_i,). bias : n arrays (k_i,) or None. Returns (forces (n, 3), margin [N], balanced).
+    (k_i,). bias : n arrays (k_i,) or None. Returns (forces (n, 3), margin [N], balanced):
+    balanced False with margin 0 for the best effort, zero forces and margin -inf when
+    neither QP solves (the controller then keeps its last torques).
     """
     P = np.asarray(points, float)
     N = np.asarray(normals, float)
@@ -252,6 +255,8 @@ class ForceController:
         forces, margin, ok = solve_forces(
             P, N, com, self.disturbance(push), self.friction, [f.max_force for f in fingers], jac,
             [f.torque_low for f in fingers], [f.torque_high for f in fingers], bias, edges=self.edges)
+        if not np.isfinite(margin) and self.last is not None:  # no solution at all: keep the last torques
+            return ContactForces(self.last.forces, P, N, self.last.torques, margin, False, touching)
         torques = np.array([np.clip(J.T @ fi + b, f.torque_low, f.torque_high)
                             for J, fi, b, f in zip(jac, forces, bias, fingers)])
         return ContactForces(forces, P, N, torques, margin, ok, touching)
@@ -270,16 +275,21 @@ class ForceController:
 
 def touch_points(scene, tips: dict | None = None, objg: set | None = None):
     """Where each finger of ``scene`` touches the object now: (points (n, 3), outward normals
-    (n, 3), touching (n,) bool), world frame. The deepest MuJoCo contact between the tip geom
-    and the object; a tip not in contact gives its sphere's point along ``-n`` (``n`` the
-    planned normal carried with the object)."""
+    (n, 3), touching (n,) bool), world frame. From the MuJoCo contacts between the tip geom
+    and the object: one contact gives its position and normal; several (a tip resting on
+    two pieces of the collision geometry) give their mean weighted by the normal forces of
+    the last step (the point where the tip's force acts), or the deepest one when none
+    carries force yet. A tip not in contact gives its sphere's point along ``-n`` (``n``
+    the planned normal carried with the object)."""
     m, d = scene.model, scene.data
     fingers = scene.fingers
     tips = {f.tip_geom: k for k, f in enumerate(fingers)} if tips is None else tips
     objg = set(scene.object_geoms) if objg is None else objg
     n = len(fingers)
     P, N = np.zeros((n, 3)), np.zeros((n, 3))
+    Pw, Nw, wsum = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n)
     depth = np.full(n, np.inf)
+    f6 = np.zeros(6)
     for k in range(d.ncon):
         c = d.contact[k]
         g1, g2 = int(c.geom1), int(c.geom2)
@@ -289,11 +299,23 @@ def touch_points(scene, tips: dict | None = None, objg: set | None = None):
             i, sign = tips[g1], -1.0
         else:
             continue
+        normal = sign * c.frame[:3]
         if c.dist < depth[i]:
             depth[i] = c.dist
             P[i] = c.pos
-            N[i] = sign * c.frame[:3]
+            N[i] = normal
+        if c.efc_address >= 0:
+            mujoco.mj_contactForce(m, d, k, f6)
+            if f6[0] > 0:
+                Pw[i] += f6[0] * c.pos
+                Nw[i] += f6[0] * normal
+                wsum[i] += f6[0]
     touching = np.isfinite(depth)
+    for i in np.flatnonzero(wsum > 0):
+        nn = np.linalg.norm(Nw[i])
+        if nn > 0:
+            P[i] = Pw[i] / wsum[i]
+            N[i] = Nw[i] / nn
     R = d.xmat[scene.object_body].reshape(3, 3)
     for i in np.flatnonzero(~touching):
         f = fingers[i]

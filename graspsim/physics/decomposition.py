@@ -13,7 +13,7 @@ Lookup order for a mesh (key: sha256 of its float64 vertices and int64 faces,
 
 1. shipped data: ``assets/objects/decomposition/*.npz`` (the four paper objects,
    fine and coarse meshes; made by ``assets/make_decomposition.py``);
-2. the user cache folder: ``$GRASPSIM_CACHE_DIR/decomposition`` or
+2. the user cache folder: ``$GRASPSIM_CACHE/decomposition`` or
    ``~/.cache/graspsim/decomposition``;
 3. computed with CoACD (tens of seconds to minutes; a :class:`DecompositionWarning`
    says so before it starts) and written to the user cache.
@@ -78,10 +78,12 @@ def mesh_key(mesh) -> str:
 
 
 def cache_dir() -> Path:
-    """The user cache folder for decompositions (created on first write)."""
-    root = os.environ.get("GRASPSIM_CACHE_DIR")
-    base = Path(root) if root else Path.home() / ".cache" / "graspsim"
-    return base / "decomposition"
+    """The user cache folder for decompositions (created on first write): ``decomposition/``
+    in graspsim's cache folder (``$GRASPSIM_CACHE``, default ``~/.cache/graspsim``, as the
+    OWS cache of graspsim/cache.py)."""
+    from graspsim.cache import default_cache_dir
+
+    return default_cache_dir() / "decomposition"
 
 
 def save(dec: Decomposition, path: Path) -> Path:

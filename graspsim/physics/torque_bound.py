@@ -34,7 +34,7 @@ def _basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def resist(contacts, point, direction, *, edges: int = 32, normal: bool = True,
            jacobians=None, torque_low=None, torque_high=None, rotation=None,
-           normal_at_least=None) -> float:
+           normal_at_least=None, offset=None) -> float:
     """Largest push [N] at ``point`` (3,) [m] along unit ``direction`` (3,) (object frame)
     that the fingers can balance.
 
@@ -43,7 +43,10 @@ def resist(contacts, point, direction, *, edges: int = 32, normal: bool = True,
     ``torque_low``/``torque_high`` sequences of (k,) [N m]: apply the torque bounds.
     rotation : (3, 3) object -> world (default identity). normal_at_least : None or
     (n,) float [N], lower bounds on each finger's normal force (the squeeze a
-    position-controlled hand holds while pushed). Returns ``inf`` if unbounded.
+    position-controlled hand holds while pushed). offset : None or (6,) [N, N m], a
+    constant wrench on the object (object frame, about its origin) the fingers must cancel
+    as well, e.g. its weight: ``sum a w + rho z + offset = 0``. Returns ``inf`` if
+    unbounded, 0 when even ``rho = 0`` cannot be balanced.
     """
     if not normal and jacobians is None:
         raise InvalidInputError("resist needs the normal bounds, the torque bounds, or both")
@@ -65,7 +68,7 @@ def resist(contacts, point, direction, *, edges: int = 32, normal: bool = True,
     owner = np.array(owner)
     nv = W.shape[1] + 1
     A_eq = np.hstack([W, z[:, None]])
-    b_eq = np.zeros(6)
+    b_eq = np.zeros(6) if offset is None else -np.asarray(offset, float).reshape(6)
     A_ub, b_ub = [], []
     for i, c in enumerate(contacts):
         sel = owner == i

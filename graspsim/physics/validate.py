@@ -27,7 +27,7 @@ from graspsim.physics.settings import SimSettings
 
 #: columns of every row
 COMMON_COLUMNS = (
-    "converged", "force_closure", "measure", "bound", "reference", "rho_torque", "fatal_corner",
+    "converged", "force_closure", "measure", "bound", "reference", "rho_torque", "rho_gravity", "fatal_corner",
     "F_1", "F_2", "F_3", "mass", "collision", "controller", "error", "time_s", "cpu_s",
 )
 #: columns of one controller's run (prefixed ``<controller>_`` when several run side by side)
@@ -98,6 +98,7 @@ def check_row(check: GraspCheck, forces) -> dict:
     if not check.runs:
         return row
     row.update({"bound": check.bound, "reference": check.reference, "rho_torque": check.rho_torque,
+                "rho_gravity": check.rho_gravity,
                 "fatal_corner": check.corner, "mass": check.mass, "collision": check.collision,
                 "controller": "+".join(r.controller for r in check.runs)})
     if len(check.runs) == 1:
@@ -125,7 +126,7 @@ def summarise(rows: list[dict], controller: str | None = None) -> dict:
         "median_ratio": float(np.median(ok)) if ok.size else None,
         "min_ratio": float(ok.min()) if ok.size else None, "max_ratio": float(ok.max()) if ok.size else None,
         "settled_steps": sum(1 for r in fc if r.get(pre + "settle", "ok") == "ok"),
-        "torque_bound_steps": sum(1 for r in fc if r.get("bound") == "torque"),
+        "torque_bound_steps": sum(1 for r in fc if str(r.get("bound", "")).startswith("torque")),
     }
     rm = np.array([r.get(pre + "ratio_M", np.nan) for r in fc], float)
     rm = rm[np.isfinite(rm)]

@@ -13,6 +13,7 @@ Entity paths: the constants below (docs/recording.md).
 
 from __future__ import annotations
 
+import contextlib
 import re
 import time
 from collections.abc import Mapping
@@ -43,10 +44,33 @@ PLOT_F = "plots/force/F{}"
 PLOT_RES = "plots/ik_residual/tip{}"
 #: seconds the end of a live recording waits for the viewer to take what is left [s]
 FLUSH_TIMEOUT_S = 30.0
+#: maps of pyramids with at most this many edges are warm-started from the previous step
+#: (graspsim.record.warm_map: 3-5x fewer seconds on the rook sweep, 8 edges); beyond, the
+#: plain map is as fast (validate's 32 edges, every 8th step: few bases carry over)
+WARM_MAX_EDGES = 16
 #: the per-step columns (series, vertex colours, robot transforms) are sent every this many seconds [s]
 COLUMNS_EVERY_S = 0.5
 
 _SAFE = re.compile(r"[^A-Za-z0-9_\-]")
+
+
+def one_blas_thread():
+    """A context running BLAS on one thread (threadpoolctl, where installed; else no change).
+
+    The map's products are small ((27 x 6) @ (6 x n)): OpenBLAS's worker threads only spin on
+    them (about 3x the CPU time of one thread on the rook sweep, measured)."""
+    global _BLAS
+    if _BLAS is None:
+        try:
+            from threadpoolctl import ThreadpoolController
+
+            _BLAS = ThreadpoolController()
+        except ImportError:
+            _BLAS = False
+    return _BLAS.limit(limits=1, user_api="blas") if _BLAS else contextlib.nullcontext()
+
+
+_BLAS = None
 
 
 def timeline_name(name: str, unit: str | None) -> str:
@@ -236,17 +260,9 @@ class Recorder:
         r, q, map_s = s.resistibility, s.quality, 0.0
         edges = s.edges or self._edges
         if self.compute_map and contacts and (r is None or q is None):
-            from graspsim import grasp_quality
-
             t0 = time.perf_counter()
-            if q is None:  # the step did not hand its quality over: needed for the fatal / helping arrows
-                q = grasp_quality(ows, contacts, edges=edges, surface_tol=float("inf"))
-            if r is None:  # warm-started from the previous step's map (exact, graspsim.record.warm_map)
-                if self._warm is None:
-                    from graspsim.record.warm_map import WarmMap
-
-                    self._warm = WarmMap()
-                r = self._warm(ows, contacts, edges=edges)
+            with one_blas_thread():
+                q, r = self._compute(ows, contacts, edges, q, r)
             map_s = time.perf_counter() - t0
         measure = float(q.value) if q is not None else float("nan")
         fc = bool(q.force_closure) if q is not None else False
@@ -266,6 +282,24 @@ class Recorder:
                 self._series(PLOT_RES.format(i), f"tip {i} residual [m]")
                 self._scalar(PLOT_RES.format(i), float(e))
         return map_s
+
+    def _compute(self, ows, contacts, edges: int, q, r):
+        """The quality and the map a step did not hand over."""
+        from graspsim import grasp_quality
+
+        if q is None:  # the step did not hand its quality over: needed for the fatal / helping arrows
+            q = grasp_quality(ows, contacts, edges=edges, surface_tol=float("inf"))
+        if r is None and edges <= WARM_MAX_EDGES:  # warm-started from the previous step's (exact)
+            if self._warm is None:
+                from graspsim.record.warm_map import WarmMap
+
+                self._warm = WarmMap()
+            r = self._warm(ows, contacts, edges=edges)
+        elif r is None:
+            from graspsim import resistibility
+
+            r = resistibility(ows, contacts, edges=edges, surface_tol=float("inf"))
+        return q, r
 
     def _series(self, path: str, name: str) -> None:
         if path not in self._n_series:

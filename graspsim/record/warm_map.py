@@ -31,6 +31,10 @@ from graspsim.measure.resistibility import Resistibility, resistibility
 from graspsim.measure.tolerances import tol
 
 
+#: lower bounds (bases x directions) evaluated at a time in the second pass
+BLOCK = 2_000_000
+
+
 class WarmMap:
     """Maps of successive grasps on one object, each warm-started from the previous one's bases."""
 
@@ -84,37 +88,33 @@ class WarmMap:
             H = M[None] @ T + solver.AGp[None]                 # row residuals H d, feasible where <= slack
             new_index = np.full(len(acts), -1)
             # 1. each direction tries the basis that certified it at the previous step
-            prev = self._owner
-            order = np.argsort(prev, kind="stable")
-            cuts = np.flatnonzero(np.diff(prev[order])) + 1
-            for grp in np.split(order, cuts):
-                b = int(prev[grp[0]])
+            for b, ks, Dg in _groups(self._owner, np.arange(K), DT):
                 if b < 0 or not ok[b]:
                     continue
-                Dg = DT[:, grp]
                 good = (H[b] @ Dg).max(axis=0) <= slack
                 if good.any():
                     if new_index[b] < 0:
                         new_index[b] = len(used)
                         used.append(acts[b])
-                    gamma[grp[good]] = T[b, m] @ Dg[:, good]
-                    owner[grp[good]] = new_index[b]
+                    gamma[ks[good]] = T[b, m] @ Dg[:, good]
+                    owner[ks[good]] = new_index[b]
             todo = np.flatnonzero(owner < 0)
             # 2. the rest: the old basis with the largest lower bound gamma >= T[m] . d (weak duality)
             valid = np.flatnonzero(ok)
             if todo.size and valid.size:
                 Dt = DT[:, todo]
-                j = valid[np.argmax(T[valid, m, :] @ Dt, axis=0)]
-                for b in np.unique(j):
-                    sel = np.flatnonzero(j == b)
-                    good = (H[b] @ Dt[:, sel]).max(axis=0) <= slack
+                F = T[valid, m, :]
+                step = max(1, BLOCK // len(valid))   # bounded memory: nb x step bounds at a time
+                j = np.concatenate([valid[np.argmax(F @ Dt[:, a:a + step], axis=0)]
+                                    for a in range(0, todo.size, step)])
+                for b, ks, Dg in _groups(j, todo, Dt):
+                    good = (H[b] @ Dg).max(axis=0) <= slack
                     if good.any():
                         if new_index[b] < 0:
                             new_index[b] = len(used)
                             used.append(acts[b])
-                        ks = todo[sel[good]]
-                        gamma[ks] = T[b, m] @ DT[:, ks]
-                        owner[ks] = new_index[b]
+                        gamma[ks[good]] = T[b, m] @ Dg[:, good]
+                        owner[ks[good]] = new_index[b]
                 todo = np.flatnonzero(owner < 0)
             self.n_warm += K - todo.size
         # 3. the plain loop of graspsim.measure.resistibility.corner_gauges on what is left
@@ -140,6 +140,16 @@ class WarmMap:
             todo = todo[~good]
         self._owner = owner
         return gamma, used
+
+
+def _groups(label: np.ndarray, index: np.ndarray, D: np.ndarray):
+    """``(label, index[sel], D[:, sel])`` per distinct label (D's columns copied once, sorted by label)."""
+    order = np.argsort(label, kind="stable")
+    lab, idx, Ds = label[order], index[order], D[:, order]
+    cuts = np.concatenate([[0], np.flatnonzero(np.diff(lab)) + 1, [len(lab)]])
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        if b > a:
+            yield int(lab[a]), idx[a:b], Ds[:, a:b]
 
 
 def _inverses(Ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -159,7 +159,7 @@ def _measure(top: Table, dim: int) -> MeasureSpec:
         t.fail(f"must be at most {MAX_EDGES} (pyramid sides), got {t.data['edges']!r}", "edges")
     return MeasureSpec(
         origin=origin,
-        friction=t.number("friction", 0.3, minimum=0.0),
+        friction=_friction(t, 0.3),
         max_force=t.number("max_force", 1.0, positive=True),
         edges=t.integer("edges", 8, minimum=3),
         points=t.string("points", "exact", choices=("exact", "centroid")),
@@ -167,6 +167,16 @@ def _measure(top: Table, dim: int) -> MeasureSpec:
         snap_tolerance=t.number("snap_tolerance", 1e-6, positive=True),
         negative=t.string("negative", "w1", choices=("w1", "full")),
     )
+
+
+def _friction(t: Table, default: float) -> float:
+    from graspsim.measure.contact import MAX_FRICTION
+
+    mu = t.number("friction", default, minimum=0.0)
+    if mu > MAX_FRICTION:
+        t.fail(f"must be at most {MAX_FRICTION:g} (a friction cone that wide is a half-space), got {mu!r}",
+               "friction")
+    return mu
 
 
 def _contacts(top: Table, measure: MeasureSpec, dim: int, sweep: SweepSpec) -> tuple[ContactSpec, ...]:
@@ -193,7 +203,7 @@ def _contacts(top: Table, measure: MeasureSpec, dim: int, sweep: SweepSpec) -> t
             name=t.string("name", f"contact {i}"),
             point=t.vector("point", sizes=(dim,)),
             normal=normal,
-            friction=t.number("friction", measure.friction, minimum=0.0),
+            friction=_friction(t, measure.friction),
             max_force=t.number("max_force", measure.max_force, positive=True),
             path=path,
         ))

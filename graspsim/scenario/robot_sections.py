@@ -43,7 +43,7 @@ class RobotSpec:
     ik: dict = field(default_factory=dict)
     warm_start: bool = True
     inscribed_ball: bool | None = None
-    warm_start_chain: int = 16
+    warm_start_chain: int = 256
 
 
 @dataclass(frozen=True)
@@ -172,7 +172,7 @@ def read_robot(table: dict, source: str, base_dir: Path) -> RobotSpec:
     return RobotSpec(model=model, object_position=t.vector("object_position", None, sizes=(3,)),
                      object_quat=_unit_quat(t, "object_quat"), ik=ik,
                      warm_start=t.boolean("warm_start", True), inscribed_ball=ball,
-                     warm_start_chain=t.integer("warm_start_chain", 16, minimum=1))
+                     warm_start_chain=t.integer("warm_start_chain", 256, minimum=1))
 
 
 def read_palm(table: dict, source: str, base_dir: Path) -> PalmSpec:

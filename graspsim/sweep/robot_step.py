@@ -84,7 +84,7 @@ class RobotStep:
         }
         self._q: np.ndarray | None = None  # last converged joint angles of this chain (warm start)
         # warm-start chains (graspsim/sweep/chains.py): a cold start from the home pose every chain_length steps
-        self.chain_length = int(getattr(spec, "warm_start_chain", 16)) if spec.warm_start else 1
+        self.chain_length = int(getattr(spec, "warm_start_chain", 256)) if spec.warm_start else 1
 
     def start_chain(self) -> None:
         """A new warm-start chain begins: the next IK starts from the home pose (docs/sweeps.md)."""

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
 
-from graspsim.errors import OutputError, ScenarioError  # noqa: F401 - OutputError: documented raise
+from graspsim.errors import OutputError, ScenarioError
 from graspsim.scenario.schema import PlotSpec, Scenario
 from graspsim.sweep.chains import chain_length, start_chain
 from graspsim.sweep.output import package_versions, prepare_out_dir, write_json

@@ -1,0 +1,72 @@
+"""``graspsim plan SCENARIO.toml --out DIR``: search the palm pose and grasp parameters for the largest M."""
+
+from __future__ import annotations
+
+import argparse
+
+NAME = "plan"
+HELP = ("Plan a grasp: search the palm pose and the grasp type's parameters of a robot scenario for the "
+        "largest M (CMA-ES with restarts); plan.csv, plan.json, plan.png and the best grasps as single-step "
+        "scenarios in --out (docs/plan.md).")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", help="robot scenario file with [palm] and [grasp] (the start of the search)")
+    parser.add_argument("--out", required=True, help="output folder (must be new or empty, unless --force)")
+    parser.add_argument("--evaluations", type=int, default=None,
+                        help="stop after this many candidates: the plan is then a function of --seed and "
+                             "--evaluations only (reproducible)")
+    parser.add_argument("--budget", type=float, default=60.0,
+                        help="wall-clock budget [s], used only without --evaluations (default 60); the count "
+                             "it allows depends on the machine, plan.json records it")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--workers", type=int, default=1,
+                        help="evaluating processes (default 1); the plan does not depend on it")
+    parser.add_argument("--top", type=int, default=5, help="distinct best grasps written as scenarios (default 5)")
+    parser.add_argument("--space", default=None,
+                        help="optional TOML file: [bounds] name = [low, high], fixed = [names] (docs/plan.md)")
+    parser.add_argument("--penetration", type=float, default=0.5,
+                        help="largest penetration of hand or arm into the object of a feasible grasp [mm] "
+                             "(default 0.5)")
+    parser.add_argument("--robust", type=float, default=None, metavar="MM",
+                        help="maximise the worst M over contact-position errors of this radius [mm] (each "
+                             "contact moved in turn along 4 tangent directions) instead of M")
+    parser.add_argument("--torque-bound", action="store_true",
+                        help="cap each grasp's score by the joint-torque bound at its fatal spot (the reference "
+                             "graspsim validate uses where it binds): plans grasps whose M the torque limits allow")
+    parser.add_argument("--no-sweep-seeds", action="store_true",
+                        help="do not evaluate the scenario's own sweep steps first")
+    parser.add_argument("--rrd", action=argparse.BooleanOptionalAction, default=True,
+                        help="also write OUT/plan.rrd (the top grasps posed, coloured by their maps) and "
+                             "OUT/best_map.png (default: on)")
+    parser.add_argument("--force", action="store_true", help="replace an earlier plan in --out")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+def run(args: argparse.Namespace) -> int:
+    from graspsim.errors import InvalidInputError
+    from graspsim.plan import plan_grasp, read_space_file
+
+    if not args.penetration > 0:
+        raise InvalidInputError(f"--penetration must be > 0 [mm], got {args.penetration}")
+    bounds, fixed = read_space_file(args.space) if args.space else ({}, ())
+    res = plan_grasp(args.scenario, args.out, evaluations=args.evaluations,
+                     budget_s=args.budget if args.evaluations is None else None, seed=args.seed,
+                     workers=args.workers, bounds=bounds, fixed=fixed, top=args.top,
+                     penetration_tol=1e-3 * args.penetration, seed_sweep=not args.no_sweep_seeds,
+                     progress=not args.no_progress, force=args.force, record=args.rrd,
+                     robust=None if args.robust is None else 1e-3 * args.robust, torque_bound=args.torque_bound)
+    n = res.evaluations
+    rate = n / res.wall_s if res.wall_s > 0 else float("nan")
+    if res.best is None:
+        print(f"{n} candidate(s) in {res.wall_s:.1f} s ({rate:.1f}/s): none feasible -> {args.out}/plan.csv")
+        return 1
+    robust = f", worst M over contact errors {res.best['robust_measure']:.6g} N" if args.robust else ""
+    if args.torque_bound and "torque_bound" in res.best:
+        robust += f", torque bound at the fatal spot {res.best['torque_bound']:.6g} N"
+    print(f"{n} candidate(s) in {res.wall_s:.1f} s ({rate:.1f}/s), stopped by {res.stop}: best M = "
+          f"{res.best_measure:.6g} N{robust} (evaluation {res.best['eval']}) -> {args.out}/grasp_1.toml")
+    sb = res.sweep_best.get("best_feasible_measure") if res.sweep_best else None
+    if sb:
+        print(f"the scenario's own sweep: best feasible M = {sb:.6g} N; planned / sweep = {res.best_measure / sb:.3f}")
+    return 0

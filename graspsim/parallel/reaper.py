@@ -1,0 +1,96 @@
+"""A reaper for services a sweep starts (a local Ray instance): they end when the sweep's main process does.
+
+Ray's local instance is a tree of processes (GCS, raylet, agents, workers)
+started by ``ray.init``; after a SIGKILL of the driver, some of them (its
+dashboard and runtime-env agents) outlive it. :class:`Reaper` starts a small
+watcher process that holds the read end of a pipe from the main process and,
+every half second, notes the main process's descendants (pid and start time,
+from ``/proc``). When the pipe reaches end of file without a goodbye (the main
+process died, however), it SIGKILLs the descendants it last noted that are
+still the same processes. :meth:`Reaper.close` says goodbye (nothing is
+killed). Linux only (``/proc``); elsewhere it does nothing.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+WATCHER = r"""
+import os, select, signal, sys
+main = int(sys.argv[1])
+me = os.getpid()
+
+def table():
+    kids, start = {}, {}
+    for name in os.listdir("/proc"):
+        if not name.isdigit():
+            continue
+        try:
+            with open(f"/proc/{name}/stat") as fh:
+                fields = fh.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        pid = int(name)
+        kids.setdefault(int(fields[1]), []).append(pid)
+        start[pid] = fields[19]
+    return kids, start
+
+def descendants():
+    kids, start = table()
+    out, todo = {}, [main]
+    while todo:
+        for c in kids.get(todo.pop(), []):
+            if c != me:
+                out[c] = start.get(c)
+                todo.append(c)
+    return out
+
+seen = {}
+while True:
+    ready, _, _ = select.select([sys.stdin], [], [], 0.5)
+    if ready:
+        data = os.read(sys.stdin.fileno(), 64)
+        if data:
+            sys.exit(0)  # goodbye: the main process shut its services down itself
+        break
+    seen = descendants() or seen
+_, start = table()
+for pid, t in seen.items():
+    if start.get(pid) == t:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
+"""
+
+
+class Reaper:
+    """Watches this process; if it dies without :meth:`close`, its descendants are killed (see module docstring)."""
+
+    def __init__(self) -> None:
+        self._proc = None
+        if not sys.platform.startswith("linux"):
+            return
+        try:
+            self._proc = subprocess.Popen([sys.executable, "-c", WATCHER, str(os.getpid())], stdin=subprocess.PIPE,
+                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                          start_new_session=True)
+        except OSError:
+            self._proc = None
+
+    def close(self) -> None:
+        """Goodbye: the watcher exits without killing anything."""
+        if self._proc is None:
+            return
+        try:
+            self._proc.stdin.write(b"bye")
+            self._proc.stdin.close()
+        except OSError:
+            pass
+        try:
+            self._proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            self._proc.kill()
+        self._proc = None

@@ -1,0 +1,298 @@
+"""The planner: CMA-ES with restarts over the palm pose and the grasp parameters, maximising M.
+
+:func:`plan_grasp` evaluates, in this order, (1) the scenario's own sweep steps (up to
+:data:`SEED_STEPS` of them, evenly spaced) as seed candidates, then (2) CMA-ES runs
+(package ``cmaes``, imported only here) in the unit cube of the search space
+(graspsim.plan.space): the first from the best seed with step size 0.1, then
+alternately a global restart from a uniformly drawn point (step size 0.25, twice the
+population) and a local one from the best grasp so far (step size 0.05). A run
+restarts when CMA-ES stops or its best has not improved for :data:`STALL` generations.
+Everything random is drawn from ``seed``; each candidate is scored independently
+(graspsim.plan.evaluate: cold IK), so the candidates are one fixed sequence for a seed
+whatever the workers, and a run stopped after N evaluations (``evaluations=N``, or a
+wall-clock ``budget_s`` that happened to allow N) holds exactly the first N of them.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from graspsim.errors import InvalidInputError
+from graspsim.plan.evaluate import PENETRATION_TOL, Evaluator, grasp_table, palm_table
+from graspsim.plan.space import SearchSpace, default_space
+
+#: at most this many of the scenario's sweep steps are evaluated first (evenly spaced)
+SEED_STEPS = 64
+#: generations without improvement before a CMA-ES run restarts
+STALL = 20
+
+
+@dataclass
+class PlanResult:
+    """What :func:`plan_grasp` found.
+
+    candidates : every evaluated candidate (dicts: ``eval``, ``source``, ``restart``,
+    ``generation``, the space's named values, ``palm`` and ``grasp`` tables, and the robot
+    step's row with ``feasible``, ``why``, ``score``), in evaluation order.
+    best : the feasible candidate of largest score (M, or the robust M; the earliest on ties), or None.
+    top : the best distinct feasible candidates, best first. wall_s : seconds. cpu_s : CPU
+    seconds of this process (worker processes not included).
+    files : what was written (name -> path) when an output folder was given.
+    """
+
+    space: SearchSpace
+    candidates: list
+    best: dict | None
+    top: list
+    seed: int
+    wall_s: float
+    stop: str
+    restarts: int
+    sweep_best: dict = field(default_factory=dict)
+    files: dict = field(default_factory=dict)
+    cpu_s: float = 0.0
+
+    @property
+    def best_measure(self) -> float | None:
+        return None if self.best is None else float(self.best["measure"])
+
+    @property
+    def evaluations(self) -> int:
+        return len(self.candidates)
+
+
+# ---------------------------------------------------------------- workers
+_WORKER: dict = {}
+
+
+def _init_worker(scenario, penetration_tol, robust, torque) -> None:
+    _WORKER["evaluator"] = Evaluator(scenario, penetration_tol, robust, torque)
+
+
+def _eval_worker(job):
+    return _WORKER["evaluator"](*job)
+
+
+class _Pool:
+    """Evaluates batches of (palm, grasp) tables in order, in this process or in worker processes."""
+
+    def __init__(self, evaluator: Evaluator, workers: int) -> None:
+        self.evaluator = evaluator
+        self.executor = None
+        if workers > 1:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            self.executor = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                                initializer=_init_worker,
+                                                initargs=(evaluator.original, evaluator.penetration_tol,
+                                                          evaluator.robust, evaluator.torque))
+
+    def map(self, jobs):
+        if self.executor is None:
+            return [self.evaluator(*j) for j in jobs]
+        return list(self.executor.map(_eval_worker, jobs))
+
+    def close(self) -> None:
+        if self.executor is not None:
+            self.executor.shutdown(cancel_futures=True)
+
+
+def _seed_values(evaluator: Evaluator, space: SearchSpace) -> list[dict]:
+    """Named values of the scenario's own sweep steps (at most SEED_STEPS, evenly spaced)."""
+    from graspsim.scenario.robot_sections import grasp_parameters
+
+    sc, step = evaluator.original, evaluator.step
+    n = len(sc.sweep)
+    idx = np.unique(np.linspace(0, n - 1, min(n, SEED_STEPS)).round().astype(int))
+    Ro, to = step.object_pose
+    out = []
+    for k in idx:
+        params = sc.sweep.point(int(k))
+        R, p = sc.palm.at(params)
+        if sc.palm.frame == "world":
+            R, p = Ro.T @ R, Ro.T @ (p - to)
+        out.append(space.decompose(R, p, grasp_parameters(sc.grasp.type) | sc.grasp.params_at(params)))
+    return out
+
+
+def _distinct_top(feasible: list, space: SearchSpace, k: int, min_distance: float = 0.05) -> list:
+    ranked = sorted(feasible, key=lambda c: (-c["score"], c["eval"]))
+    chosen: list = []
+    for c in ranked:
+        u = space.unit(c["values"])
+        if all(np.linalg.norm(u - space.unit(o["values"])) >= min_distance for o in chosen):
+            chosen.append(c)
+        if len(chosen) == k:
+            break
+    return chosen
+
+
+def plan_grasp(scenario, out=None, *, evaluations: int | None = None, budget_s: float | None = 60.0,
+               seed: int = 0, workers: int = 1, space: SearchSpace | None = None,
+               bounds: dict | None = None, fixed: tuple[str, ...] = (), top: int = 5,
+               penetration_tol: float = PENETRATION_TOL, seed_sweep: bool = True, progress: bool = False,
+               force: bool = False, record: bool = True, robust: float | None = None,
+               torque_bound: bool = False) -> PlanResult:
+    """Search the palm pose and the grasp parameters of robot ``scenario`` (a loaded scenario
+    with [palm] and [grasp], or a path) for the feasible grasp of largest M.
+
+    evaluations : stop after this many candidates (the result is then a function of
+        ``seed`` and ``evaluations`` only). budget_s : wall-clock limit [s], used only when
+        ``evaluations`` is None (the evaluation count it allows depends on the machine).
+    seed : every random draw. workers : evaluating processes (the result does not depend on
+        it). space : a :class:`SearchSpace` (default: :func:`default_space` with ``bounds``
+        overrides and ``fixed`` names). top : how many distinct best grasps to keep.
+    penetration_tol : largest penetration [m] of a feasible grasp. seed_sweep : evaluate the
+        scenario's own sweep first. out : folder for plan.csv, plan.json, plan.png and the
+        grasp scenarios (graspsim.plan.output); ``force`` replaces an earlier plan there; ``record``:
+        also plan.rrd and best_map.png there. robust : contact-position error radius r [m]: maximise
+        the worst M over contacts moved by r (graspsim.plan.robust) instead of M. torque_bound : cap
+        each force-closure candidate's score by the joint-torque bound at its fatal spot (what
+        ``graspsim validate`` compares the breaking push with where it binds).
+    """
+    from graspsim.scenario import load_scenario
+
+    if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
+        raise InvalidInputError(f"seed must be an integer >= 0, got {seed!r}")
+    if evaluations is not None and (not isinstance(evaluations, (int, np.integer)) or evaluations < 1):
+        raise InvalidInputError(f"evaluations must be an integer >= 1, got {evaluations!r}")
+    if evaluations is None and (budget_s is None or not budget_s > 0):
+        raise InvalidInputError(f"give evaluations >= 1 or budget_s > 0 [s], got budget_s = {budget_s!r}")
+    if not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise InvalidInputError(f"workers must be an integer >= 1, got {workers!r}")
+    if not isinstance(top, (int, np.integer)) or top < 1:
+        raise InvalidInputError(f"top must be an integer >= 1, got {top!r}")
+    if isinstance(scenario, (str, Path)):
+        scenario = load_scenario(scenario)
+    if out is not None:
+        from graspsim.plan.output import prepare_folder
+
+        prepare_folder(Path(out), force)
+    t0 = time.perf_counter()
+    if robust is not None and not (isinstance(robust, (int, float)) and math.isfinite(robust) and robust >= 0):
+        raise InvalidInputError(f"robust must be a contact-position error radius >= 0 [m], got {robust!r}")
+    evaluator = Evaluator(scenario, penetration_tol, robust, torque_bound)
+    space = space if space is not None else default_space(evaluator.step, bounds, tuple(fixed))
+    n_max = int(evaluations) if evaluations is not None else math.inf
+    deadline = math.inf if evaluations is not None else t0 + float(budget_s)
+    candidates: list = []
+    state = {"best": None, "stop": ""}
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=None if evaluations is None else int(evaluations), unit="eval", file=sys.stderr,
+                   desc="plan", dynamic_ncols=True)
+    pool = _Pool(evaluator, workers)
+
+    def run_batch(us, source, restart, generation):
+        """Evaluate unit-cube points ``us``; returns their scores, or None when the run must stop
+        (the points evaluated so far are kept)."""
+        room = n_max - len(candidates)
+        if room <= 0 or time.perf_counter() >= deadline:
+            state["stop"] = "evaluations" if room <= 0 else "budget"
+            return None
+        chunk = len(us) if pool.executor is not None else 1
+        scores = []
+        for i in range(0, len(us), chunk):
+            if i and (time.perf_counter() >= deadline):
+                state["stop"] = "budget"
+                return None
+            part = us[i:i + chunk][: int(min(chunk, n_max - len(candidates)))]
+            vals = [space.values(u) for u in part]
+            jobs = []
+            for v in vals:
+                R, p = space.pose(v)
+                jobs.append((palm_table(R, p, evaluator.step.palm.hold), grasp_table(space.grasp_type,
+                                                                                       space.grasp_params(v))))
+            for u, v, job, row in zip(part, vals, jobs, pool.map(jobs)):
+                cand = {"eval": len(candidates), "source": source, "restart": restart, "generation": generation,
+                        "values": v, "u": np.asarray(u, float), "palm": job[0], "grasp": job[1], **row}
+                candidates.append(cand)
+                scores.append(cand["score"])
+                b = state["best"]
+                if cand["feasible"] and (b is None or cand["score"] > b["score"]):
+                    state["best"] = cand
+                if bar is not None:
+                    bar.update(1)
+                    b = state["best"]
+                    bar.set_postfix_str(("best score " if robust or torque_bound else "best M ")
+                                        + ("none feasible" if b is None else f"{b['score']:.4f} N"))
+            if len(part) < len(us[i:i + chunk]):
+                state["stop"] = "evaluations"
+                return None
+        return scores
+
+    restarts = 0
+    sweep_best: dict = {}
+    try:
+        from cmaes import CMA
+
+        if seed_sweep and len(scenario.sweep) >= 1 and scenario.grasp is not None:
+            us = [space.unit(v) for v in _seed_values(evaluator, space)]
+            run_batch(us, "sweep", -1, 0)
+            seeds = [c for c in candidates if c["source"] == "sweep"]
+            feas = [c for c in seeds if c["feasible"]]
+            sweep_best = {"steps": len(seeds), "feasible": len(feas),
+                          "best_feasible_measure": max((c["measure"] for c in feas), default=None),
+                          "best_measure": max((c["measure"] for c in seeds if c.get("measure") is not None),
+                                              default=None)}
+        rng = np.random.default_rng(seed)
+        n = space.size
+        base_pop = 4 + int(3 * math.log(n))
+        bounds_u = np.tile([0.0, 1.0], (n, 1))
+        k = 0
+        while not state["stop"]:
+            # the restart's start point: the best so far (feasible first, else best score)
+            best = state["best"] or (max(candidates, key=lambda c: (c["score"], -c["eval"])) if candidates else None)
+            best_u = best["u"] if best is not None else space.start()
+            if k == 0:
+                mean, sigma, pop = best_u, 0.03, base_pop
+            elif k % 2 == 1:
+                mean, sigma, pop = rng.uniform(0.0, 1.0, n), 0.2, 2 * base_pop
+            else:
+                mean, sigma, pop = best_u, 0.02, base_pop
+            opt = CMA(mean=np.clip(mean, 1e-6, 1 - 1e-6), sigma=sigma, bounds=bounds_u,
+                      seed=int(seed) * 1009 + k, population_size=pop)
+            run_best, stall, gen = -math.inf, 0, 0
+            while True:
+                xs = [opt.ask() for _ in range(opt.population_size)]
+                scores = run_batch(xs, "cma", k, gen)
+                if scores is None:
+                    break
+                opt.tell([(x, -s) for x, s in zip(xs, scores)])
+                g = max(scores)
+                if g > run_best + 1e-6 * max(1.0, abs(run_best)):
+                    run_best, stall = g, 0
+                else:
+                    stall += 1
+                gen += 1
+                if opt.should_stop() or stall >= STALL:
+                    break
+            k += 1
+        restarts = k
+    finally:
+        pool.close()
+        if bar is not None:
+            bar.close()
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    feasible = [c for c in candidates if c["feasible"]]
+    result = PlanResult(space=space, candidates=candidates, best=state["best"],
+                        top=_distinct_top(feasible, space, int(top)), seed=int(seed), wall_s=wall,
+                        stop=state["stop"], restarts=restarts, sweep_best=sweep_best, cpu_s=cpu)
+    if out is not None:
+        from graspsim.plan.output import write_plan
+
+        result.files = write_plan(result, evaluator, Path(out),
+                                  settings={"evaluations": evaluations, "budget_s": budget_s,
+                                            "workers": int(workers), "penetration_tol": penetration_tol,
+                                            "top": int(top), "record": bool(record), "robust": robust,
+                                            "torque_bound": bool(torque_bound)})
+    return result
