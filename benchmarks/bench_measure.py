@@ -1,6 +1,6 @@
 """Speed of the measure core against the arithmetic floor (issue: "Speed at the arithmetic floor").
 
-Run:  python benchmarks/bench_measure.py [--grasps 10] [--many 200] [--literal-points 1500] [--big]
+Run:  python benchmarks/bench_measure.py [--grasps 10] [--many 200] [--literal-points 1500] [--big | --big-only]
 
 One core (BLAS threads pinned to 1). The **floor** of a mesh is one ``(N x 6) @ (6 x 27)``
 product plus its row max, N its OWS points: scoring every OWS point of a 3-finger 8-edge
@@ -188,7 +188,6 @@ def big_case(kind: str, queue) -> None:
     t = time.perf_counter()
     g.grasp_quality(ows, css[0])
     t_first = time.perf_counter() - t
-    t_m = statistics.median(median_ms(lambda cs=cs: g.grasp_quality(ows, cs), 2)[0] for cs in css)
     t = time.perf_counter()
     g.resistibility(ows, css[0])
     t_map = time.perf_counter() - t
@@ -196,7 +195,15 @@ def big_case(kind: str, queue) -> None:
     D = np.ascontiguousarray(-ows.wrenches[: len(ows) // 10])
     Q = np.random.default_rng(1).normal(size=(27, D.shape[1]))
     fl = 10 * median_ms(lambda: (D @ Q.T).max(axis=1), 5)[0]
-    queue.put((len(mesh.faces), len(ows), fl, 1e3 * t_ows, 1e3 * t_first, t_m, 1e3 * t_map, rss))
+    # M paired with a floor run beside it (the load drifts): ratio per grasp, median
+    ms, ratios = [], []
+    for cs in css:
+        tm = median_ms(lambda cs=cs: g.grasp_quality(ows, cs), 3)[0]
+        tf = 10 * median_ms(lambda: (D @ Q.T).max(axis=1), 3)[0]
+        ms.append(tm)
+        ratios.append(tm / tf)
+    queue.put((len(mesh.faces), len(ows), fl, 1e3 * t_ows, 1e3 * t_first, statistics.median(ms), 1e3 * t_map, rss,
+               statistics.median(ratios)))
 
 
 def main() -> None:
@@ -205,10 +212,13 @@ def main() -> None:
     ap.add_argument("--many", type=int, default=200, help="grasps scored by grasp_quality_many")
     ap.add_argument("--literal-points", type=int, default=1500, help="OWS points timed on the literal route")
     ap.add_argument("--big", action="store_true", help="also the million-face meshes (minutes)")
+    ap.add_argument("--big-only", action="store_true", help="only the million-face meshes")
     args = ap.parse_args()
     rng = np.random.default_rng(0)
     warnings.simplefilter("ignore")  # open-mesh / deprecation notices are not what is timed
 
+    if args.big_only:
+        return big_rows()
     tor = m_rows("torus", torus(), rng, args.grasps)
     ows, fc, fl = tor["ows"], tor["fc"], tor["floor"]
     t_m = medians([lambda cs=cs: g.grasp_quality(ows, cs) for cs in fc])
@@ -290,20 +300,26 @@ def main() -> None:
         print("     Linf:    " + " ".join(f"{e.value:.4f}" for e in li))
 
     if args.big:
-        ctx = mp.get_context("spawn")
-        for kind in ("torus", "sphere"):
-            q = ctx.Queue()
-            p = ctx.Process(target=big_case, args=(kind, q))
-            p.start()
-            faces, K, bfl, t_ows, t_first, t_m, t_map, rss = q.get()
-            p.join()
-            print(f"{kind}: {faces} faces, {K} OWS points; floor {bfl:.1f} ms (timed on a tenth, scaled)")
-            row("OWS build", t_ows, bfl)
-            row("first M (disturbance columns, box hierarchy, M)", t_first, bfl)
-            row("OWS build + first M", t_ows + t_first, bfl)
-            row("M + fatal spot (force closure, median of 3 grasps)", t_m, bfl)
-            row("full resistibility map", t_map, bfl)
-            print(f"  peak RSS of the whole process (mesh, OWS, caches, map): {rss:.0f} MB")
+        big_rows()
+
+
+def big_rows() -> None:
+    """The million-face meshes, each in a child process (its own peak memory)."""
+    ctx = mp.get_context("spawn")
+    for kind in ("torus", "sphere"):
+        q = ctx.Queue()
+        p = ctx.Process(target=big_case, args=(kind, q))
+        p.start()
+        faces, K, bfl, t_ows, t_first, t_m, t_map, rss, m_ratio = q.get()
+        p.join()
+        print(f"{kind}: {faces} faces, {K} OWS points; floor {bfl:.1f} ms (timed on a tenth, scaled)")
+        row("OWS build", t_ows, bfl)
+        row("first M (disturbance columns, box hierarchy, M)", t_first, bfl)
+        row("OWS build + first M", t_ows + t_first, bfl)
+        print(f"  {'M + fatal spot (force closure, median of 3 grasps)':<52s} {t_m:9.2f} ms   {m_ratio:6.2f}x floor"
+              "   (each paired with a floor run)")
+        row("full resistibility map", t_map, bfl)
+        print(f"  peak RSS of the whole process (mesh, OWS, caches, map): {rss:.0f} MB")
 
 
 if __name__ == "__main__":

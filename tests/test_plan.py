@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from graspsim.cli import main
-from graspsim.errors import OutputError, ScenarioError
+from graspsim.errors import InvalidInputError, OutputError, ScenarioError
 from graspsim.plan import INFEASIBLE, Evaluator, plan_grasp, read_space_file
 from graspsim.plan.evaluate import grasp_table, palm_table
 from graspsim.scenario import load_scenario
@@ -126,6 +126,8 @@ def test_bad_input(tmp_path):
         plan_grasp(DOLPHIN, tmp_path / "full", evaluations=1, force=True)
     assert main(["plan", str(ROOT / "scenarios" / "planar_c.toml"), "--out", str(tmp_path / "p"),
                  "--evaluations", "1", "--no-progress"]) == 2
+    with pytest.raises(ScenarioError, match=r"needs a \[grasp\]"):  # explicit [[contacts]]: nothing to search
+        plan_grasp(ROOT / "scenarios" / "fig15_finger_config.toml", evaluations=1)
 
 
 def test_robust_objective_is_the_worst_m(tmp_path):
@@ -153,3 +155,36 @@ def test_robust_objective_is_the_worst_m(tmp_path):
     feas = [c for c in res.candidates if c["feasible"]]
     assert feas and all(c["robust_measure"] <= c["measure"] for c in feas)
     assert res.best["robust_measure"] == max(c["robust_measure"] for c in feas)
+
+
+def test_space_file_bounds_and_fixed(tmp_path):
+    (tmp_path / "space.toml").write_text('fixed = ["rot_z"]\n[bounds]\ndistance = [0.09, 0.11]\n')
+    bounds, fixed = read_space_file(tmp_path / "space.toml")
+    res = plan_grasp(DOLPHIN, evaluations=30, seed=1, bounds=bounds, fixed=fixed, seed_sweep=False)
+    assert "rot_z" not in res.space.names and "distance" in res.space.names
+    start = res.space.fixed["rot_z"]
+    for c in res.candidates:
+        assert c["values"]["rot_z"] == start
+        assert 0.09 <= c["values"]["distance"] <= 0.11
+    assert all(c["source"] == "cma" for c in res.candidates)
+
+
+def test_torque_bound_objectives():
+    """cap: the score is min(M, the torque bound at the fatal spot); require: a feasible grasp's
+    bound is at least 0.95 M, and the candidates cut by it are flagged."""
+    from graspsim.plan.evaluate import TORQUE_REQUIRE
+
+    cap = plan_grasp(DOLPHIN, evaluations=50, seed=2, torque_bound="cap", record=False)
+    fc = [c for c in cap.candidates if c["feasible"] and c.get("force_closure")]
+    assert fc and all(c["score"] == min(c["measure"], c["torque_bound"]) for c in fc)
+    assert any(c["torque_bound"] < c["measure"] for c in fc)  # the bound does bind somewhere
+    req = plan_grasp(DOLPHIN, evaluations=50, seed=2, torque_bound="require", record=False)
+    for c in req.candidates:
+        if c["feasible"] and c.get("force_closure"):
+            assert c["torque_bound"] >= TORQUE_REQUIRE * c["measure"]
+        if "torque bound binds" in c["why"]:
+            assert not c["feasible"] and c["torque_bound"] < TORQUE_REQUIRE * c["measure"]
+    # the same candidates up to the first generation's scores: the sweep seeds agree, flags aside
+    assert [c["measure"] for c in req.candidates[:41]] == [c["measure"] for c in cap.candidates[:41]]
+    with pytest.raises(InvalidInputError):
+        plan_grasp(DOLPHIN, evaluations=1, torque_bound="maybe")

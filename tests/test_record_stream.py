@@ -254,3 +254,19 @@ def test_view_serve_serves_finished_recordings_until_ctrl_c(tmp_path):
         if proc.poll() is None:
             proc.kill()
             proc.wait(timeout=5)
+
+
+@needs_rerun
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="X display names are a Linux matter")
+def test_the_real_viewer_failing_to_open_a_window_is_an_error(tmp_path, monkeypatch, capsys):
+    """The issue's case: the rerun viewer prints a winit error; graspsim view now exits non-zero."""
+    monkeypatch.setenv("DISPLAY", "127.0.0.1:97")   # a display nobody serves: the X connection is refused
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    if viewer.port_open("127.0.0.1", 6097):
+        pytest.skip("an X server listens on display :97 here")
+    rrd = tmp_path / "grasp.rrd"
+    assert main(["measure", str(REPO / "scenarios" / "grasp_rook.toml"), "--rrd", str(rrd)]) == 0
+    capsys.readouterr()
+    assert main(["view", str(rrd)]) == 2
+    err = capsys.readouterr().err
+    assert "exited with status" in err and "--serve" in err and "--no-view" in err

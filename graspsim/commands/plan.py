@@ -31,9 +31,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robust", type=float, default=None, metavar="MM",
                         help="maximise the worst M over contact-position errors of this radius [mm] (each "
                              "contact moved in turn along 4 tangent directions) instead of M")
-    parser.add_argument("--torque-bound", action="store_true",
-                        help="cap each grasp's score by the joint-torque bound at its fatal spot (the reference "
-                             "graspsim validate uses where it binds): plans grasps whose M the torque limits allow")
+    parser.add_argument("--torque-bound", nargs="?", const="cap", default=None, choices=("cap", "require"),
+                        help="cap: score each grasp by min(M, the joint-torque bound at its fatal spot), the "
+                             "reference graspsim validate uses where it binds; require: only grasps whose bound "
+                             "there is at least 0.95 M are feasible (default without the option: M alone)")
     parser.add_argument("--no-sweep-seeds", action="store_true",
                         help="do not evaluate the scenario's own sweep steps first")
     parser.add_argument("--rrd", action=argparse.BooleanOptionalAction, default=True,
@@ -55,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
                      workers=args.workers, bounds=bounds, fixed=fixed, top=args.top,
                      penetration_tol=1e-3 * args.penetration, seed_sweep=not args.no_sweep_seeds,
                      progress=not args.no_progress, force=args.force, record=args.rrd,
-                     robust=None if args.robust is None else 1e-3 * args.robust, torque_bound=args.torque_bound)
+                     robust=None if args.robust is None else 1e-3 * args.robust, torque_bound=args.torque_bound or False)
     n = res.evaluations
     rate = n / res.wall_s if res.wall_s > 0 else float("nan")
     if res.best is None:

@@ -27,7 +27,7 @@ def add_serve_arguments(group) -> None:
     group.add_argument("--web-port", type=int, default=DEFAULT_WEB_PORT, metavar="PORT",
                        help=f"with --serve: the port of the web viewer (default {DEFAULT_WEB_PORT})")
     group.add_argument("--bind", default="127.0.0.1", metavar="ADDRESS",
-                       help="with --serve: the address the gRPC server listens on (default 127.0.0.1: this "
+                       help="with --serve: the address the server (gRPC and web viewer) listens on (default 127.0.0.1: this "
                             "machine only, reach it through an ssh tunnel; 0.0.0.0: every interface)")
 
 

@@ -110,9 +110,20 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
                 # lower bound, which only rises, so they can neither raise it nor come back
                 live = np.flatnonzero(leaf_ub > state["low"] * (1.0 + tol.prune))
                 if 4 * live.size > leaf_ub.size:
-                    lo = pol.t @ DT  # its facet bounds every point from below
-                    j = int(np.argmax(lo))
-                    raise_low(lo[j], j)
+                    # its facet bounds every point from below; only leaves whose box lets the
+                    # facet exceed the best lower bound can hold a point that raises it
+                    tb = pol.t @ tree.centers_t + np.abs(pol.t) @ tree.halves_t
+                    thr = state["low"] * (1.0 + tol.prune)
+                    cand = np.flatnonzero(tb + 1e-12 * np.abs(tb) > thr)
+                    if 4 * cand.size > leaf_ub.size:
+                        lo = pol.t @ DT
+                        j = int(np.argmax(lo))
+                        raise_low(lo[j], j)
+                    elif cand.size:
+                        pts = tree.points(cand)
+                        lo = pol.t @ DT[:, pts]
+                        j = int(np.argmax(lo))
+                        raise_low(lo[j], pts[j])
                     leaf_ub = np.minimum(leaf_ub, pol.leaf_upper(tree))
                 elif live.size:
                     pts = tree.points(live)
@@ -122,7 +133,7 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
                     leaf_ub[live] = np.minimum(leaf_ub[live], pol.leaf_upper(tree, live))
         live = np.flatnonzero(leaf_ub > state["low"] * (1.0 + tol.prune))
         alive = tree.points(live)
-        if state["k"] >= 0 and tree.leaf_of[state["k"]] not in set(live.tolist()):
+        if state["k"] >= 0 and not leaf_ub[tree.leaf_of[state["k"]]] > state["low"] * (1.0 + tol.prune):
             alive = np.append(alive, state["k"])
 
     Da = DT[:, alive]

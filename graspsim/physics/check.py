@@ -120,11 +120,12 @@ def gravity_wrench(mesh, density: float, rotation) -> np.ndarray:
 
 
 def _settled_rho(sim, contacts, point, u, edges: int) -> float:
-    """The fatal push's LP for the contacts where the tips touch after the settle."""
+    """The fatal push's LP for the contacts where the tips touch after the settle (each tip's
+    deepest MuJoCo contact)."""
     from graspsim import Contact
     from graspsim.physics.controller import touch_points
 
-    P, N, touching = touch_points(sim)
+    P, N, touching = touch_points(sim, combine=False)
     if not touching.all():
         return float("nan")
     d, b = sim.data, sim.object_body

@@ -25,9 +25,9 @@ least-squares best effort inside the cone and bounds. Each finger's motors then 
 ``tau_i = J_i^T f_i + b_i`` (torque motors, ctrl = torque / gear, clipped to the limits).
 
 Where finger i touches (:func:`touch_points`): the MuJoCo contacts between its tip geom
-and the object (position and normal from MuJoCo; several are averaged, weighted by the
-force each carried at the last step), else the tip sphere's point along ``-n_i`` with
-``n_i`` the planned contact normal carried with the object.
+and the object (position and normal from MuJoCo; several: their normals' mean weighted
+by the forces they carried and the sphere's point along it), else the tip sphere's point
+along ``-n_i`` with ``n_i`` the planned contact normal carried with the object.
 
 Sensing assumed: object pose and velocity, the contact locations and normals, the
 applied push. Nothing here depends on the object: the fingers come from the scene's
@@ -273,14 +273,16 @@ class ForceController:
         self._count += 1
 
 
-def touch_points(scene, tips: dict | None = None, objg: set | None = None):
+def touch_points(scene, tips: dict | None = None, objg: set | None = None, combine: bool = True):
     """Where each finger of ``scene`` touches the object now: (points (n, 3), outward normals
     (n, 3), touching (n,) bool), world frame. From the MuJoCo contacts between the tip geom
-    and the object: one contact gives its position and normal; several (a tip resting on
-    two pieces of the collision geometry) give their mean weighted by the normal forces of
-    the last step (the point where the tip's force acts), or the deepest one when none
-    carries force yet. A tip not in contact gives its sphere's point along ``-n`` (``n``
-    the planned normal carried with the object)."""
+    and the object: one contact gives its position and normal. Several (a tip resting on
+    two pieces of the collision geometry) give their normals' mean weighted by the normal
+    force each carried at the last step (the deepest contact's while none carries force)
+    and, for a spherical tip, the sphere's point along that normal (a sphere's contact
+    normals all pass through its centre); ``combine=False``: the deepest of them. A tip
+    not in contact gives its sphere's point along ``-n`` (``n`` the planned normal carried
+    with the object)."""
     m, d = scene.model, scene.data
     fingers = scene.fingers
     tips = {f.tip_geom: k for k, f in enumerate(fingers)} if tips is None else tips
@@ -289,6 +291,7 @@ def touch_points(scene, tips: dict | None = None, objg: set | None = None):
     P, N = np.zeros((n, 3)), np.zeros((n, 3))
     Pw, Nw, wsum = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n)
     depth = np.full(n, np.inf)
+    count = np.zeros(n, int)
     f6 = np.zeros(6)
     for k in range(d.ncon):
         c = d.contact[k]
@@ -300,6 +303,7 @@ def touch_points(scene, tips: dict | None = None, objg: set | None = None):
         else:
             continue
         normal = sign * c.frame[:3]
+        count[i] += 1
         if c.dist < depth[i]:
             depth[i] = c.dist
             P[i] = c.pos
@@ -310,17 +314,18 @@ def touch_points(scene, tips: dict | None = None, objg: set | None = None):
                 Pw[i] += f6[0] * c.pos
                 Nw[i] += f6[0] * normal
                 wsum[i] += f6[0]
-    touching = np.isfinite(depth)
-    for i in np.flatnonzero(wsum > 0):
-        nn = np.linalg.norm(Nw[i])
-        if nn > 0:
-            P[i] = Pw[i] / wsum[i]
-            N[i] = Nw[i] / nn
+    touching = count > 0
     R = d.xmat[scene.object_body].reshape(3, 3)
-    for i in np.flatnonzero(~touching):
-        f = fingers[i]
-        N[i] = R @ f.normal
-        P[i] = d.geom_xpos[f.tip_geom] - f.tip_radius * N[i]
+    for i, f in enumerate(fingers):
+        if combine and count[i] > 1 and wsum[i] > 0 and np.linalg.norm(Nw[i]) > 0:
+            N[i] = Nw[i] / np.linalg.norm(Nw[i])
+            if m.geom_type[f.tip_geom] == mujoco.mjtGeom.mjGEOM_SPHERE:
+                P[i] = d.geom_xpos[f.tip_geom] - f.tip_radius * N[i]
+            else:
+                P[i] = Pw[i] / wsum[i]
+        elif count[i] == 0:
+            N[i] = R @ f.normal
+            P[i] = d.geom_xpos[f.tip_geom] - f.tip_radius * N[i]
     return P, N, touching
 
 

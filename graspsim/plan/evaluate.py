@@ -12,8 +12,10 @@ penetration of the object at most ``penetration_tol``. Infeasible candidates sco
 beyond the tolerance, touch errors, 1 plus how far the rays pass from the object for a
 miss), below every feasible M. With ``robust`` = r [m] a feasible candidate scores its
 worst M over contact-position errors of radius r (graspsim.plan.robust) instead of M;
-with ``torque`` a force-closure candidate's score is also capped by the joint-torque
-bound at its fatal spot (column ``torque_bound``).
+with ``torque="cap"`` a force-closure candidate's score is also capped by the joint-torque
+bound at its fatal spot (column ``torque_bound``); with ``torque="require"`` a candidate
+whose bound there is below ``TORQUE_REQUIRE`` x M is infeasible (scored just below
+``INFEASIBLE``).
 """
 
 from __future__ import annotations
@@ -23,13 +25,15 @@ import time
 
 import numpy as np
 
-from graspsim.errors import GraspsimError
+from graspsim.errors import GraspsimError, InvalidInputError
 from graspsim.scenario.schema import SweepSpec
 
 #: score of an infeasible candidate before its violation is subtracted [N]; every feasible M is above it
 INFEASIBLE = -1.0e6
 #: default largest penetration [m] of hand or arm into the object
 PENETRATION_TOL = 5e-4
+#: with ``torque="require"``: the joint-torque bound at the fatal spot must be at least this x M
+TORQUE_REQUIRE = 0.95
 
 
 def _floats(x) -> list[float]:
@@ -53,7 +57,7 @@ class Evaluator:
     """Scores candidates for one scenario: ``Evaluator(scenario)(palm_table, grasp_table) -> dict``."""
 
     def __init__(self, scenario, penetration_tol: float = PENETRATION_TOL, robust: float | None = None,
-                 torque: bool = False) -> None:
+                 torque: bool | str = False) -> None:
         from graspsim.sweep.robot_step import RobotStep
 
         base = dataclasses.replace(
@@ -66,8 +70,11 @@ class Evaluator:
         self.penetration_tol = float(penetration_tol)
         #: robust objective: contact-position error radius [m] (graspsim.plan.robust), None = off
         self.robust = None if not robust else float(robust)
-        #: torque-aware objective: M capped by the joint-torque bound at the fatal spot
-        self.torque = bool(torque)
+        #: torque-aware objective: None, "cap" (M capped by the joint-torque bound at the fatal spot) or
+        #: "require" (feasible only where that bound is at least TORQUE_REQUIRE x M)
+        self.torque = {False: None, None: None, True: "cap", "cap": "cap", "require": "require"}.get(torque, "?")
+        if self.torque == "?":
+            raise InvalidInputError(f"torque_bound must be False, True / 'cap' or 'require', got {torque!r}")
         model = self.step.scene.model
         self._limited = [(model.joint(j).name, float(model.jnt_range[j][0]), float(model.jnt_range[j][1]))
                          for j in range(model.njnt) if model.jnt_limited[j]]
@@ -103,8 +110,14 @@ class Evaluator:
                                                    negative=m.negative, nominal=row["measure"])
             row["score"] = row["robust_measure"]
         if self.torque and not why and row.get("force_closure"):
-            row["torque_bound"] = self._torque_bound()
-            row["score"] = min(row["score"], row["torque_bound"])
+            row["torque_bound"] = tb = self._torque_bound()
+            if self.torque == "cap":
+                row["score"] = min(row["score"], tb)
+            elif tb < TORQUE_REQUIRE * float(row["measure"]):
+                row["feasible"] = False
+                row["why"] = (f"torque bound binds: the joint torques resist {tb:.4g} N of M = "
+                              f"{float(row['measure']):.4g} N at the fatal spot (< {TORQUE_REQUIRE:g} M)")
+                row["score"] = INFEASIBLE - (float(row["measure"]) - tb)
         row["time_ms"] = 1e3 * (time.perf_counter() - t0)
         return row
 

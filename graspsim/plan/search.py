@@ -139,7 +139,7 @@ def plan_grasp(scenario, out=None, *, evaluations: int | None = None, budget_s: 
                bounds: dict | None = None, fixed: tuple[str, ...] = (), top: int = 5,
                penetration_tol: float = PENETRATION_TOL, seed_sweep: bool = True, progress: bool = False,
                force: bool = False, record: bool = True, robust: float | None = None,
-               torque_bound: bool = False) -> PlanResult:
+               torque_bound: bool | str = False) -> PlanResult:
     """Search the palm pose and the grasp parameters of robot ``scenario`` (a loaded scenario
     with [palm] and [grasp], or a path) for the feasible grasp of largest M.
 
@@ -153,9 +153,10 @@ def plan_grasp(scenario, out=None, *, evaluations: int | None = None, budget_s: 
         scenario's own sweep first. out : folder for plan.csv, plan.json, plan.png and the
         grasp scenarios (graspsim.plan.output); ``force`` replaces an earlier plan there; ``record``:
         also plan.rrd and best_map.png there. robust : contact-position error radius r [m]: maximise
-        the worst M over contacts moved by r (graspsim.plan.robust) instead of M. torque_bound : cap
-        each force-closure candidate's score by the joint-torque bound at its fatal spot (what
-        ``graspsim validate`` compares the breaking push with where it binds).
+        the worst M over contacts moved by r (graspsim.plan.robust) instead of M. torque_bound : True or
+        ``"cap"``: cap each force-closure candidate's score by the joint-torque bound at its fatal
+        spot (what ``graspsim validate`` compares the breaking push with where it binds);
+        ``"require"``: only grasps whose bound there is at least 0.95 M are feasible.
     """
     from graspsim.scenario import load_scenario
 
@@ -175,7 +176,7 @@ def plan_grasp(scenario, out=None, *, evaluations: int | None = None, budget_s: 
         from graspsim.plan.output import prepare_folder
 
         prepare_folder(Path(out), force)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     if robust is not None and not (isinstance(robust, (int, float)) and math.isfinite(robust) and robust >= 0):
         raise InvalidInputError(f"robust must be a contact-position error radius >= 0 [m], got {robust!r}")
     evaluator = Evaluator(scenario, penetration_tol, robust, torque_bound)
@@ -294,5 +295,5 @@ def plan_grasp(scenario, out=None, *, evaluations: int | None = None, budget_s: 
                                   settings={"evaluations": evaluations, "budget_s": budget_s,
                                             "workers": int(workers), "penetration_tol": penetration_tol,
                                             "top": int(top), "record": bool(record), "robust": robust,
-                                            "torque_bound": bool(torque_bound)})
+                                            "torque_bound": evaluator.torque})
     return result

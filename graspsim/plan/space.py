@@ -162,8 +162,9 @@ def default_space(step, overrides: dict | None = None, fixed: tuple[str, ...] = 
 
     grasp = step.grasp
     if grasp is None or step.palm is None:
-        raise ScenarioError(f"{step._src}: the planner needs a [grasp] section and a [palm] pose (it searches "
-                            "the palm pose and the grasp type's parameters around them)")
+        src = step.scenario.source or step.scenario.name
+        raise ScenarioError(f"{src}: the planner needs a [grasp] section and a [palm] pose (it searches the palm "
+                            "pose and the grasp type's parameters around them)")
     mesh = step.ows.mesh
     lo, hi = np.asarray(mesh.bounds[0], float), np.asarray(mesh.bounds[1], float)
     centre = 0.5 * (lo + hi)

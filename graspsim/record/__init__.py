@@ -3,7 +3,9 @@
 The only package importing rerun. Pipeline: a sweep step hands its ``last_state()``
 (:mod:`graspsim.record.state`) to a :class:`Recorder` (``begin`` / ``log_step`` / ``end``),
 which writes a ``.rrd`` file headless and a PNG of the coloured object
-(:mod:`graspsim.record.png`). :mod:`graspsim.record.viewer` finds recordings and opens them.
+(:mod:`graspsim.record.png`), and streams live where asked (:mod:`graspsim.record.live`:
+``--spawn``, ``--connect``, ``--serve``). :mod:`graspsim.record.viewer` finds recordings and
+opens them, and refuses to start a viewer that cannot open a window.
 See docs/recording.md.
 """
 

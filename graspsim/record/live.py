@@ -6,9 +6,10 @@ beside its ``.rrd`` file: one recording, several sinks (``rr.FileSink`` + ``rr.G
 
 - ``spawn``: a native viewer started on this machine, listening on loopback ``grpc_port``;
 - ``connect``: a viewer (or server) already running at ``url``;
-- ``serve``: a gRPC server hosted in this process on ``bind:grpc_port`` (it keeps
-  everything logged, so a browser opened late sees the whole run) and the web viewer on
-  ``web_port``; :meth:`LiveTarget.wait` keeps both alive until Ctrl-C.
+- ``serve``: rerun's server started as a child process (``rerun --serve-web``): a gRPC
+  proxy on ``bind:grpc_port`` that keeps everything it receives (a browser opened late
+  sees the whole run) and the web viewer on ``bind:web_port``; :meth:`LiveTarget.wait`
+  keeps it up until Ctrl-C.
 """
 
 from __future__ import annotations
@@ -76,29 +77,26 @@ class LiveTarget:
     mode: str
     url: str
     web_url: str | None = None
-    _host: object = field(default=None, repr=False)   # the RecordingStream hosting the --serve server
-    _proc: object = field(default=None, repr=False)   # the spawned viewer process
+    _proc: object = field(default=None, repr=False)   # the viewer / server process started for it
 
     def wait(self, out=None) -> None:
         """``serve``: keep the server and the web viewer up until Ctrl-C; then close. Others: return."""
         if self.mode != "serve":
             return
-        import time
-
         out = out or sys.stderr
         print(f"still serving: open {self.web_url} (Ctrl-C to stop)", file=out, flush=True)
         try:
-            while True:
-                time.sleep(0.5)
+            self._proc.wait()
+            print(f"the web viewer server ended (status {self._proc.returncode})", file=out, flush=True)
         except KeyboardInterrupt:
             print("stopped serving", file=out, flush=True)
         finally:
             self.close()
 
     def close(self) -> None:
-        if self._host is not None:
-            self._host.disconnect()
-            self._host = None
+        """Stop the server this target started (``serve``); a spawned viewer stays open."""
+        if self.mode == "serve" and self._proc is not None:
+            _stop(self._proc)
 
 
 def connect(url: str = DEFAULT_URL, timeout: float = 2.0) -> LiveTarget:
@@ -118,21 +116,40 @@ def spawn(port: int = DEFAULT_GRPC_PORT) -> LiveTarget:
     return LiveTarget("spawn", grpc_url("127.0.0.1", port), _proc=proc)
 
 
-def serve(bind: str = "127.0.0.1", grpc_port: int = DEFAULT_GRPC_PORT, web_port: int = DEFAULT_WEB_PORT) -> LiveTarget:
-    """Host a gRPC server on ``bind:grpc_port`` in this process and the web viewer on ``web_port``."""
-    import rerun as rr
+def serve(bind: str = "127.0.0.1", grpc_port: int = DEFAULT_GRPC_PORT, web_port: int = DEFAULT_WEB_PORT,
+          timeout: float = 20.0) -> LiveTarget:
+    """Start rerun's own server (``rerun --serve-web``: a gRPC proxy on ``bind:grpc_port`` keeping what
+    it receives, and the web viewer on ``bind:web_port``) as a child process, for the recorders to
+    stream to. It is stopped by :meth:`LiveTarget.close` (after :meth:`LiveTarget.wait`) or when
+    this process exits."""
+    import atexit
+    import subprocess
+    import time
 
-    from graspsim.record.recorder import APP_ID
+    from graspsim.record.viewer import _executable
 
     check_free(bind, grpc_port, "--grpc-port")
-    check_free("0.0.0.0", web_port, "--web-port")
-    host = rr.RecordingStream(APP_ID + "-server")
-    try:
-        host.set_sinks(rr.GrpcServerSink(bind_ip=bind, port=int(grpc_port), server_memory_limit=SERVER_MEMORY))
-        local = "127.0.0.1" if bind in ("0.0.0.0", "::") else bind
-        url = grpc_url(local, grpc_port)
-        rr.serve_web_viewer(web_port=int(web_port), open_browser=False, connect_to=url)
-    except (RuntimeError, ValueError, OSError) as exc:
-        host.disconnect()
-        raise ViewerError(f"cannot serve the viewer: {exc}; choose another --grpc-port / --web-port") from None
-    return LiveTarget("serve", url, web_viewer_url(bind, grpc_port, web_port), _host=host)
+    check_free(bind, web_port, "--web-port")
+    proc = subprocess.Popen([str(_executable()), "--serve-web", "--bind", bind, "--port", str(int(grpc_port)),
+                             "--web-viewer-port", str(int(web_port)), "--server-memory-limit", SERVER_MEMORY],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    atexit.register(_stop, proc)
+    local = "127.0.0.1" if bind in ("0.0.0.0", "::") else bind
+    t_end = time.monotonic() + timeout
+    while not (port_open(local, grpc_port, 0.2) and port_open(local, web_port, 0.2)):
+        if proc.poll() is not None or time.monotonic() > t_end:
+            _stop(proc)
+            raise ViewerError(f"the rerun web viewer server did not start on {bind} ports {grpc_port} / {web_port} "
+                              f"(`rerun --serve-web` exit status {proc.returncode}); choose another --grpc-port / "
+                              f"--web-port")
+        time.sleep(0.1)
+    return LiveTarget("serve", grpc_url(local, grpc_port), web_viewer_url(bind, grpc_port, web_port), _proc=proc)
+
+
+def _stop(proc) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except Exception:  # noqa: BLE001 - still running: kill it
+            proc.kill()

@@ -1,4 +1,7 @@
-"""Record a sweep into a rerun ``.rrd`` file, step by step (headless: the file is written, no viewer).
+"""Record a sweep into a rerun ``.rrd`` file, step by step, and/or stream it live to a viewer.
+
+Sinks: an ``rr.FileSink`` (the file) and, with ``stream=URL``, an ``rr.GrpcSink`` (a viewer
+or server, :mod:`graspsim.record.live`): one recording, the same content in both.
 
 The runner calls ``begin(scenario, step)``, then ``log_step(index, params, row, extra)``
 after each step (``extra``: the step's ``last_state()``, see :mod:`graspsim.record.state`),
@@ -7,8 +10,10 @@ then ``end()``. Per step, on the timelines ``step`` and one per sweep parameter
 the object coloured by its resistibility map (blue strong, red weak, normalised per step),
 the colour bar and the legend, the fatal force or the helping forces, the contacts with
 their friction pyramids and max-force arrows, the arm and hand when the step has them,
-and the time series M, F_i, IK residuals. What does not change is logged once, static.
-Entity paths: the constants below (docs/recording.md).
+and the time series M, F_i, IK residuals. What does not change is logged once, static;
+the per-step colours, series and transforms are sent as columns (:class:`Columns`) every
+:data:`COLUMNS_EVERY_S`; the map is warm-started from the step before
+(:mod:`graspsim.record.warm_map`). Entity paths: the constants below (docs/recording.md).
 """
 
 from __future__ import annotations

@@ -158,7 +158,7 @@ def serve_files(files: list[Path], *, bind: str = "127.0.0.1", grpc_port: int = 
 
     exe = _executable()
     check_free(bind, grpc_port, "--grpc-port")
-    check_free("0.0.0.0", web_port, "--web-port")
+    check_free(bind, web_port, "--web-port")
     print(f"open the web viewer at {web_viewer_url(bind, grpc_port, web_port)} (serving until Ctrl-C)", flush=True)
     proc = subprocess.Popen([str(exe), "--serve-web", "--bind", bind, "--port", str(int(grpc_port)),
                              "--web-viewer-port", str(int(web_port)), *map(str, files)])
