@@ -4,7 +4,7 @@ graspsim.data, so an installed graspsim finds its built-in scenarios, objects an
 
     scenarios/       -> graspsim/data/scenarios        (*.toml and the meshes they name, *.obj)
     assets/objects/  -> graspsim/data/assets/objects   (every file, subfolders included)
-    models/          -> graspsim/data/models           (*.xml)
+    models/          -> graspsim/data/models           (*.xml, and the hand files *.toml)
 
 The relative layout is the repository's, so a built-in scenario's relative mesh path
 (``../assets/objects/rook_fine.stl``) resolves inside the package too. The rest of the
@@ -20,7 +20,7 @@ HERE = Path(__file__).resolve().parent
 DATA = {
     "graspsim.data.scenarios": ("scenarios", ["*.toml", "*.obj"]),
     "graspsim.data.assets.objects": ("assets/objects", ["*"]),
-    "graspsim.data.models": ("models", ["*.xml"]),
+    "graspsim.data.models": ("models", ["*.xml", "*.toml"]),
 }
 
 

@@ -7,7 +7,7 @@ sweep, recording, plots), alternating unrecorded / recorded, ``--repeat`` times;
 of the wall time and of the CPU time (user + system, every thread; less sensitive to other
 jobs on a shared machine) and their ratios are printed (the target: recorded <= 1.5 x unrecorded). The OWS cache is
 warmed first, so neither side builds the OWS. Then, in this process, where a recorded step's
-time goes (``Recorder.map_time_s`` / ``log_time_s``).
+time goes (``Recorder.map_time_s`` / ``log_time_s``), and the sweep's maps plain and warm-started.
 
     python benchmarks/bench_record.py [--repeat 3] [--skip-validate]
 """
@@ -56,8 +56,13 @@ def compare(name: str, base: list[str], out: Path, repeat: int) -> None:
 
 
 def breakdown(out: Path) -> None:
-    """One recorded rook sweep in this process: sweep time and the recorder's own accounts."""
-    from graspsim.record import Recorder
+    """One recorded rook sweep in this process: sweep time and the recorder's own accounts; then
+    the maps of its grasps again, plain (:func:`graspsim.resistibility`) and warm-started
+    (:class:`graspsim.record.warm_map.WarmMap`, as the recorder computes them), CPU time of this
+    process (BLAS on one thread, as in the recorder)."""
+    from graspsim import resistibility
+    from graspsim.record import Recorder, warm_map
+    from graspsim.record.recorder import one_blas_thread
     from graspsim.scenario import load_scenario
     from graspsim.sweep import run_sweep
 
@@ -65,13 +70,41 @@ def breakdown(out: Path) -> None:
     t0 = time.perf_counter()
     plain = run_sweep(sc, out / "in_plain", force=True, progress=False, plots=False)
     t1 = time.perf_counter()
-    rec = Recorder(out / "in_rec" / "run.rrd", png=out / "in_rec" / "map.png")
-    run_sweep(sc, out / "in_rec", force=True, progress=False, plots=False, recorder=rec)
+    grasps = []
+    call = warm_map.WarmMap.__call__
+
+    def keep(self, ows, contacts, edges=8):
+        grasps.append((ows, list(contacts), edges))
+        return call(self, ows, contacts, edges)
+
+    warm_map.WarmMap.__call__ = keep
+    try:
+        rec = Recorder(out / "in_rec" / "run.rrd", png=out / "in_rec" / "map.png")
+        run_sweep(sc, out / "in_rec", force=True, progress=False, plots=False, recorder=rec)
+    finally:
+        warm_map.WarmMap.__call__ = call
     t2 = time.perf_counter()
     n = max(rec.steps, 1)
     print(f"in-process rook sweep, {plain.steps} steps: unrecorded {t1 - t0:.2f} s; recorded {t2 - t1:.2f} s = "
           f"map {rec.map_time_s:.2f} s ({1e3 * rec.map_time_s / n:.1f} ms/step) + logging {rec.log_time_s:.2f} s "
           f"({1e3 * rec.log_time_s / n:.1f} ms/step) + end (flush, PNG) {rec.end_time_s:.2f} s + the sweep")
+    if not grasps:
+        return
+    fc = sum(resistibility(o, c, edges=e, surface_tol=float("inf")).force_closure for o, c, e in grasps)
+    with one_blas_thread():
+        for what in ("plain", "warm"):
+            warm = warm_map.WarmMap()
+            c0 = time.process_time()
+            for o, c, e in grasps:
+                if what == "plain":
+                    resistibility(o, c, edges=e, surface_tol=float("inf"))
+                else:
+                    warm(o, c, e)
+            cpu = time.process_time() - c0
+            extra = (f"; {warm.n_lps} single LPs, {warm.n_warm} corners certified without a pivot, "
+                     f"{warm.n_batched} pivoted by the vectorised dual simplex") if what == "warm" else ""
+            print(f"  the {len(grasps)} maps ({fc} force closure, {len(grasps[0][0])} corners each), {what}: "
+                  f"{cpu:.2f} s CPU ({1e3 * cpu / len(grasps):.1f} ms/map){extra}")
 
 
 def main() -> None:

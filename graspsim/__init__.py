@@ -16,7 +16,14 @@ from graspsim.measure import (
     epsilon_linf,
     grasp_quality,
     grasp_quality_many,
+    gravity_wrench,
     gws_volume,
+    OwsEpsilon,
+    RobustQuality,
+    epsilon_ows_normalised,
+    epsilon_simox,
+    ows_epsilon,
+    robust_quality,
     inscribed_ball,
     is_force_closure,
     reference_quality,
@@ -28,5 +35,6 @@ __version__ = "0.1.0"
 __all__ = [
     "Contact", "Epsilon", "FatalSpot", "GraspsimError", "GraspsimWarning", "HelpingForce", "ObjectWrenchSpace",
     "Quality", "Resistibility", "__version__", "epsilon_l1", "epsilon_linf", "grasp_quality", "grasp_quality_many",
-    "gws_volume", "inscribed_ball", "is_force_closure", "reference_quality", "resistibility",
+    "gravity_wrench", "gws_volume", "OwsEpsilon", "RobustQuality", "epsilon_ows_normalised", "epsilon_simox",
+    "ows_epsilon", "robust_quality", "inscribed_ball", "is_force_closure", "reference_quality", "resistibility",
 ]

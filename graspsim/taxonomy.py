@@ -21,6 +21,14 @@ Built-in types:
     (0, 0, ``depth``) from the directions ``angles`` around it (120 degrees
     apart by default), tilted toward +z by ``tilt``.
 
+**N fingers** (``fingers = n``, given by the hand: :func:`sample_contacts` passes it to
+a type that takes a ``fingers`` keyword). ``pinch``: finger 1 (the thumb) opposes fingers
+2 .. n, whose default offsets along palm y are spaced :data:`PINCH_SPACING` apart and
+centred on the thumb's line (:func:`pinch_offsets`; for n = 3 the 3-finger default
+(0, 0.012, -0.012) m). ``spherical``: n rays, by default ``2 pi k / n`` apart
+(:func:`spherical_angles`). Per-finger parameters take one value or n. The defaults
+for n fingers: :func:`grasp_defaults`.
+
 More types: :func:`register_grasp_type` (see docs/objects.md).
 """
 
@@ -92,31 +100,65 @@ def grasp_types() -> tuple[str, ...]:
     return tuple(sorted(_REGISTRY))
 
 
-def _per_finger(value: float | Sequence[float], name: str) -> np.ndarray:
-    arr = np.broadcast_to(np.asarray(value, dtype=float), (3,)) if np.ndim(value) == 0 else np.asarray(value, float)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise InvalidInputError(f"{name} must be one finite number or three (one per finger), got {value!r}")
+_WORDS = {3: "three"}
+
+
+def _per_finger(value: float | Sequence[float], name: str, n: int = 3) -> np.ndarray:
+    arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)) if np.ndim(value) == 0 else np.asarray(value, float)
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise InvalidInputError(f"{name} must be one finite number or {_WORDS.get(n, n)} (one per finger), "
+                                f"got {value!r}")
     return arr
+
+
+def _fingers(n) -> int:
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
+        raise InvalidInputError(f"fingers must be an integer >= 2, got {n!r}")
+    return int(n)
+
+
+#: [m] default spacing along palm y of the fingers opposing the thumb in a pinch
+PINCH_SPACING = 0.024
+_PINCH_OFFSETS = (0.0, 0.012, -0.012)
+_SPHERICAL_ANGLES = (0.0, 2 * np.pi / 3, 4 * np.pi / 3)
+
+
+def pinch_offsets(fingers: int) -> tuple[float, ...]:
+    """Default pinch offsets [m] for ``fingers`` fingers: the thumb at 0, fingers 2 .. n
+    spaced :data:`PINCH_SPACING` apart from +y to -y, centred on 0 ((0, 0.012, -0.012) for 3)."""
+    n = _fingers(fingers)
+    return (0.0, *(PINCH_SPACING * ((n - 2) / 2 - k) for k in range(n - 1)))
+
+
+def spherical_angles(fingers: int) -> tuple[float, ...]:
+    """Default spherical angles [rad] for ``fingers`` fingers: ``2 pi k / n``, k = 0 .. n - 1."""
+    n = _fingers(fingers)
+    return _SPHERICAL_ANGLES if n == 3 else tuple(2 * np.pi * k / n for k in range(n))
 
 
 def pinch(
     radius: float,
     *,
     depth: float | Sequence[float] = 0.05,
-    offsets: Sequence[float] = (0.0, 0.012, -0.012),
+    offsets: Sequence[float] = _PINCH_OFFSETS,
+    fingers: int = 3,
 ) -> list[FingerRay]:
-    """Finger 1 against fingers 2 and 3, along the palm x axis.
+    """Finger 1 against fingers 2 .. n (n = ``fingers``), along the palm x axis.
 
     depth : [m] height of the rays in front of the palm (palm z), one or one per finger.
-    offsets : [m] per-finger offsets along palm y (finger 1, 2, 3).
+    offsets : [m] per-finger offsets along palm y (finger 1, 2, 3, ...); default
+        :func:`pinch_offsets` of ``fingers``.
+    fingers : the hand's finger count (set by :func:`sample_contacts` from the hand).
     """
-    z = _per_finger(depth, "depth")
-    y = _per_finger(offsets, "offsets")
+    n = _fingers(fingers)
+    if offsets is _PINCH_OFFSETS and n != 3:
+        offsets = pinch_offsets(n)
+    z = _per_finger(depth, "depth", n)
+    y = _per_finger(offsets, "offsets", n)
     far = radius + RAY_MARGIN
     return [
         FingerRay(1, np.array([far, y[0], z[0]]), np.array([-1.0, 0.0, 0.0])),
-        FingerRay(2, np.array([-far, y[1], z[1]]), np.array([1.0, 0.0, 0.0])),
-        FingerRay(3, np.array([-far, y[2], z[2]]), np.array([1.0, 0.0, 0.0])),
+        *(FingerRay(k + 1, np.array([-far, y[k], z[k]]), np.array([1.0, 0.0, 0.0])) for k in range(1, n)),
     ]
 
 
@@ -124,22 +166,27 @@ def spherical(
     radius: float,
     *,
     depth: float | Sequence[float] = 0.05,
-    angles: Sequence[float] = (0.0, 2 * np.pi / 3, 4 * np.pi / 3),
+    angles: Sequence[float] = _SPHERICAL_ANGLES,
     tilt: float | Sequence[float] = 0.0,
+    fingers: int = 3,
 ) -> list[FingerRay]:
-    """Three fingers converging on the palm axis.
+    """n = ``fingers`` fingers converging on the palm axis.
 
     depth : [m] palm z of the axis point each ray aims at, one or one per finger.
     angles : [rad] direction of each finger around the palm axis, from +x toward +y
-        (finger 1 at 0 faces +x, as its base does).
+        (finger 1 at 0 faces +x, as its base does); default :func:`spherical_angles`.
     tilt : [rad] angle of each ray above the palm plane: 0 runs parallel to the
         palm, > 0 comes from nearer the palm and heads away from it (+z).
+    fingers : the hand's finger count (set by :func:`sample_contacts` from the hand).
     """
-    z = _per_finger(depth, "depth")
-    a = _per_finger(angles, "angles")
-    t = _per_finger(tilt, "tilt")
+    n = _fingers(fingers)
+    if angles is _SPHERICAL_ANGLES and n != 3:
+        angles = spherical_angles(n)
+    z = _per_finger(depth, "depth", n)
+    a = _per_finger(angles, "angles", n)
+    t = _per_finger(tilt, "tilt", n)
     rays = []
-    for k in range(3):
+    for k in range(n):
         target = np.array([0.0, 0.0, z[k]])
         inward = np.array([-np.cos(a[k]) * np.cos(t[k]), -np.sin(a[k]) * np.cos(t[k]), np.sin(t[k])])
         far = radius + abs(z[k]) + RAY_MARGIN
@@ -149,6 +196,37 @@ def spherical(
 
 register_grasp_type("pinch", pinch)
 register_grasp_type("spherical", spherical)
+
+#: per grasp type: fingers -> the defaults that depend on the finger count
+_N_DEFAULTS: dict[str, Callable[[int], dict]] = {
+    "pinch": lambda n: {"offsets": pinch_offsets(n)},
+    "spherical": lambda n: {"angles": spherical_angles(n)},
+}
+
+
+def takes_fingers(grasp: str) -> bool:
+    """Whether grasp type ``grasp`` takes the hand's finger count as a ``fingers`` keyword."""
+    import inspect
+
+    fn = _REGISTRY.get(grasp)
+    if fn is None:
+        return False
+    p = inspect.signature(fn).parameters.get("fingers")
+    return p is not None and p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)
+
+
+def grasp_defaults(grasp: str, fingers: int = 3) -> dict:
+    """Keyword parameters of grasp type ``grasp`` with their defaults for a hand of
+    ``fingers`` fingers (``fingers`` itself left out: the hand sets it)."""
+    import inspect
+
+    if grasp not in _REGISTRY:
+        raise InvalidInputError(f"unknown grasp type {grasp!r}; registered: {list(grasp_types())}")
+    out = {n: p.default for n, p in inspect.signature(_REGISTRY[grasp]).parameters.items()
+           if p.kind is inspect.Parameter.KEYWORD_ONLY and n != "fingers"}
+    if fingers != 3 and grasp in _N_DEFAULTS and _REGISTRY[grasp] in (pinch, spherical):
+        out.update(_N_DEFAULTS[grasp](fingers))
+    return out
 
 
 def _pose(position: Sequence[float], rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -230,13 +308,17 @@ def sample_contacts(
     position: Sequence[float],
     rotation: np.ndarray,
     grasp: str = "pinch",
+    *,
+    fingers: int | None = None,
     **params,
 ) -> tuple[ContactSample, ...]:
     """Contacts of grasp type ``grasp`` with the palm at ``position`` (3,) [m] and ``rotation`` (3, 3).
 
     ``rotation``'s columns are the palm x, y, z axes in the mesh's frame. ``params``
-    go to the grasp type (see :func:`pinch`, :func:`spherical`). Returns one
-    :class:`ContactSample` per finger, in the grasp type's finger order.
+    go to the grasp type (see :func:`pinch`, :func:`spherical`). ``fingers``: the hand's
+    finger count; passed on to a type that takes it (:func:`takes_fingers`), and the type
+    must return that many rays. Returns one :class:`ContactSample` per finger, in the
+    grasp type's finger order.
 
     Raises RayMissError when a finger's ray misses the object, InvalidInputError
     for an unknown grasp type or a bad pose.
@@ -246,8 +328,16 @@ def sample_contacts(
     p, r = _pose(position, rotation)
     local = np.asarray(mesh.vertices) - p
     radius = float(np.sqrt(np.max(np.einsum("ij,ij->i", local, local))))
+    if fingers is not None:
+        fingers = _fingers(fingers)
+        if takes_fingers(grasp):
+            params = {**params, "fingers": fingers}
+    rays = list(_REGISTRY[grasp](radius, **params))
+    if fingers is not None and len(rays) != fingers:
+        raise InvalidInputError(f"grasp type {grasp!r} gave {len(rays)} finger rays for a hand of {fingers} "
+                                "fingers; accepted: one ray per finger")
     samples = []
-    for ray in _REGISTRY[grasp](radius, **params):
+    for ray in rays:
         o_local = np.asarray(ray.origin, float)
         d_local = np.asarray(ray.direction, float)
         norm = float(np.linalg.norm(d_local))

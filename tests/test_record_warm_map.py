@@ -7,6 +7,7 @@ import pytest
 
 from graspsim import Contact, ObjectWrenchSpace, resistibility
 from graspsim.objects import builtin_object
+from graspsim.record import warm_map
 from graspsim.record.warm_map import WarmMap
 
 #: a pinch at the rook's shaft [m] (scenarios/grasp_rook.toml), moved up step by step
@@ -34,8 +35,11 @@ def same(a, b):
     np.testing.assert_allclose(a[ok], b[ok], rtol=1e-9, atol=1e-12)
 
 
-@pytest.mark.parametrize("seed", [0, 1])
-def test_warm_map_equals_the_plain_map_along_a_sweep(rook, seed):
+@pytest.mark.parametrize("seed,edges,reps_above", [(0, 8, 512), (1, 8, 0), (2, 32, 0)])
+def test_warm_map_equals_the_plain_map_along_a_sweep(rook, monkeypatch, seed, edges, reps_above):
+    """Every step's map (per corner, face, vertex) equals graspsim.resistibility's to 1e-9; with
+    ``reps_above=0`` the representatives' step (2) runs whenever a direction lost its basis."""
+    monkeypatch.setattr(warm_map, "REPS_ABOVE", reps_above)
     rng = np.random.default_rng(seed)
     warm = WarmMap()
     fc_steps = 0
@@ -44,8 +48,8 @@ def test_warm_map_equals_the_plain_map_along_a_sweep(rook, seed):
         third = third + rng.normal(0.0, 0.0015, 3)          # finger 3 wanders; 1 and 2 stay
         pts = np.vstack([POINTS[:2], third])
         contacts = grasp(rook, pts, friction=0.3 + 0.05 * (k % 2))
-        w = warm(rook, contacts, edges=8)
-        r = resistibility(rook, contacts, edges=8, surface_tol=float("inf"))
+        w = warm(rook, contacts, edges=edges)
+        r = resistibility(rook, contacts, edges=edges, surface_tol=float("inf"))
         assert w.force_closure == r.force_closure
         same(w.corner, r.corner)
         same(w.face, r.face)
@@ -54,6 +58,7 @@ def test_warm_map_equals_the_plain_map_along_a_sweep(rook, seed):
         fc_steps += r.force_closure
     assert fc_steps >= 2
     assert warm.n_warm > 0        # the carried-over bases did certify directions
+    assert warm.n_batched > 0     # and some directions pivoted to a new basis
 
 
 def test_warm_map_on_a_new_object_starts_afresh(rook):

@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 import trimesh
 
 import graspsim as g
@@ -108,3 +109,59 @@ def test_not_force_closure_maps_equal_the_literal_lps():
         assert r.n_lps <= len(ows)
         n += 1
     assert n >= 10
+
+
+def _tree_route_case(seed, edges):
+    """A force-closure grasp on a mesh big enough (>= 2000 OWS points) for the box-hierarchy route."""
+    mesh = trimesh.creation.icosphere(3, 0.05)
+    mesh.apply_scale([1.0, 0.7, 0.5])
+    ows = g.ObjectWrenchSpace.from_mesh(mesh)
+    rng = np.random.default_rng(seed)
+    while True:
+        cs = random_contacts(mesh, rng, 3, mu=(0.3, 0.9))
+        if g.is_force_closure(ows, cs, edges):
+            return ows, cs
+
+
+@pytest.mark.parametrize("seed,edges", [(4, 8), (5, 32)])
+def test_batched_tail_equals_the_plain_lp_loop(monkeypatch, seed, edges):
+    """The vectorised dual simplex for the LP loop's tail gives the plain loop's map (1e-9), and the
+    literal LPs on a sample, whether it takes over early (after the first LP) or never."""
+    import sys
+
+    mod = sys.modules["graspsim.measure.resistibility"]
+    ows, cs = _tree_route_case(seed, edges)
+    maps = {}
+    for after in (0.0, mod.BATCH_AFTER, 1.0):  # never, the default, at once
+        monkeypatch.setattr(mod, "BATCH_AFTER", after)
+        maps[after] = g.resistibility(ows, cs, edges)
+    plain = maps[0.0]
+    for after, r in maps.items():
+        np.testing.assert_allclose(r.corner, plain.corner, rtol=1e-9, atol=0)
+        np.testing.assert_allclose(r.vertex, plain.vertex, rtol=1e-9, atol=0)
+        np.testing.assert_allclose(r.face, plain.face, rtol=1e-9, atol=0)
+    assert maps[1.0].n_lps < plain.n_lps  # the batch did solve LPs
+    sample = np.random.default_rng(seed).choice(len(ows), 150, replace=False)
+    ref = rho_lps(force_model(cs, ows.origin, edges), -ows.wrenches[sample])
+    np.testing.assert_allclose(maps[1.0].corner[sample], ref, rtol=1e-9)
+
+
+def test_batch_dual_simplex_equals_single_lps():
+    """Many right-hand sides at once, from one dual-feasible start: the optimum of each LP."""
+    from graspsim.measure.gauge import GaugeSolver
+    from graspsim.measure.quality import disturbances_t, prepare
+    from graspsim.measure.resistibility import batch_dual_simplex
+
+    ows, cs = _tree_route_case(6, 8)
+    solver = GaugeSolver(prepare(ows, cs, 8, None))
+    solver.center()
+    M = np.hstack([solver.C, -solver.b[:, None]])
+    DT = disturbances_t(ows)[:, ::7]
+    start = np.tile(solver._active, (DT.shape[1], 1))
+    act, z, conv, piv = batch_dual_simplex(M, -(DT.T @ solver.AGp.T), start)
+    assert conv.all() and piv.max() > 0
+    one = np.array([solver.solve(DT[:, k]).gamma for k in range(DT.shape[1])])
+    np.testing.assert_allclose(z[:, -1], one, rtol=1e-9)
+    # each basis it ends on is optimal: primal feasible at its direction (the duals were kept >= 0)
+    Z = np.linalg.solve(M[act], (-(DT.T @ solver.AGp.T))[np.arange(len(act))[:, None], act][..., None])[..., 0]
+    assert np.all(Z @ M.T + DT.T @ solver.AGp.T <= 1e-9)

@@ -30,12 +30,13 @@ def grasp_quality_many(
     *,
     negative: str = "w1",
     surface_tol: float | None = None,
+    load=None,
 ) -> list[_q.Quality]:
     """The measure of every grasp in ``grasps`` on one object: a list of :class:`Quality`.
 
     ows : the object's :class:`ObjectWrenchSpace`. grasps : a sequence of grasps, each a
     sequence of :class:`Contact` (grasps may have different numbers of contacts).
-    edges, negative, surface_tol : as in :func:`graspsim.grasp_quality`, the same for
+    edges, negative, surface_tol, load : as in :func:`graspsim.grasp_quality`, the same for
     every grasp. Each result equals ``grasp_quality(ows, grasp, edges, ...)``; its
     ``time_s`` is that grasp's own computation plus an equal share of the shared work.
     A bad grasp raises the error a single call would, its message prefixed by
@@ -50,6 +51,12 @@ def grasp_quality_many(
         raise InvalidTypeError(
             f"grasps must be a sequence of grasps (sequences of Contact), got {type(grasps).__name__}"
         )
+    from graspsim.measure.loads import check_load, load_about
+
+    w = check_load(load, ows.dim)
+    near = _q.well_placed(ows)
+    if w is not None and near is not ows:
+        w = load_about(w, ows.origin, near.origin)
     grasps = [_prefixed(g, _q.contact_list, cs) for g, cs in enumerate(grasps)]
     if not grasps:
         return []
@@ -57,6 +64,9 @@ def grasp_quality_many(
     _q.disturbances_t(ows)
     _q.wrench_tree(ows)
     shared = (time.perf_counter() - t0) / len(grasps)
+    if w is not None:  # the loaded route (the same steps as grasp_quality's)
+        return [_prefixed(g, _one_loaded, near, cs, edges, negative, surface_tol, shared, w)
+                for g, cs in enumerate(grasps)]
     return [_prefixed(g, _one, ows, cs, edges, negative, surface_tol, shared) for g, cs in enumerate(grasps)]
 
 
@@ -114,3 +124,13 @@ def _one(ows, contacts, edges, negative, surface_tol, shared) -> _q.Quality:
                        time_s=time.perf_counter() - t0, n_lps=q.n_lps, negative=negative,
                        extra={"helping_index": np.zeros(0, dtype=np.int64), "helping_rho": np.zeros(0)})
     return _q._unscale(q, s)
+
+
+def _one_loaded(ows, contacts, edges, negative, surface_tol, shared, w) -> _q.Quality:
+    """``grasp_quality(..., load=w)`` of one grasp whose contacts are already checked."""
+    t0 = time.perf_counter() - shared
+    s = _q.force_scale(contacts)
+    if s != 1.0:
+        contacts = _q.scaled_contacts(contacts, s)
+    rest = _q.drop_negligible(contacts, s) if _q.negligible(contacts) else contacts
+    return _q._unscale(_q._quality(ows, rest, edges, negative, surface_tol, t0, check=False, load=w / s), s)

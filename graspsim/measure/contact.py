@@ -64,12 +64,22 @@ class Contact:
     normal : (dim,) float, the object's OUTWARD normal there; normalised on construction.
     friction : float >= 0, Coulomb coefficient ``mu``.
     max_force : float > 0, newtons: the largest normal force the finger can push with (``F_i``).
+    torsion : float >= 0, metres: a soft finger's largest moment about the normal per newton of
+        normal force (``gamma``; 3D only). 0 (default) is the point contact with friction.
+        Linearised as Dex-Net does: the finger's unit force set is the hull of its pyramid edges
+        and the two pure-torsion generators (unit normal force with moment ``+-gamma n``).
+    force_set : None, or (k, dim) float, newtons, object frame: the forces the finger can press
+        with are ``conv{0, force_set rows}`` exactly (e.g. its friction pyramid intersected with its
+        joint-torque box: :func:`graspsim.torque_force_set`). Then ``max_force`` becomes the set's
+        largest normal force (``-n . f``) and ``friction`` is not used by the measure.
     """
 
     point: np.ndarray
     normal: np.ndarray
     friction: float = 0.3
     max_force: float = 1.0
+    torsion: float = 0.0
+    force_set: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         p = as_vector(self.point, "contact point")
@@ -97,14 +107,34 @@ class Contact:
         force = _number(self.max_force, "max_force")
         if force <= 0:
             raise InvalidForceError(f"max_force must be > 0 newtons, got {force}")
+        gamma = _number(self.torsion, "torsion")
+        if gamma < 0:
+            raise InvalidFrictionError(
+                f"torsion must be >= 0 metres (moment about the normal per newton of normal force), got {gamma}"
+            )
+        if gamma > 0 and p.shape[0] != 3:
+            raise InvalidFrictionError(
+                f"torsion {gamma:g} m given for a 2D contact; accepted: torsion = 0 in 2D (a planar contact "
+                "has no moment about its normal), soft fingers in 3D"
+            )
         p = p.copy()
         n = (n / big) / float(np.linalg.norm(n / big))
+        V = None
+        if self.force_set is not None:
+            V, force = _force_set(self.force_set, n, p.shape[0])
+            if gamma > 0:
+                raise InvalidFrictionError(
+                    "a contact with a force_set cannot have torsion too; accepted: put the moments in a "
+                    "soft finger (torsion) or the forces in force_set, not both"
+                )
         p.setflags(write=False)
         n.setflags(write=False)
         object.__setattr__(self, "point", p)
         object.__setattr__(self, "normal", n)
         object.__setattr__(self, "friction", mu + 0.0)  # -0.0 becomes 0.0
         object.__setattr__(self, "max_force", force)
+        object.__setattr__(self, "torsion", gamma + 0.0)
+        object.__setattr__(self, "force_set", V)
 
     @classmethod
     def on_surface(cls, ows, point, friction: float = 0.3, max_force: float = 1.0, *,
@@ -127,7 +157,8 @@ class Contact:
 
     def replace(self, **changes) -> "Contact":
         """A copy with some fields changed."""
-        fields = dict(point=self.point, normal=self.normal, friction=self.friction, max_force=self.max_force)
+        fields = dict(point=self.point, normal=self.normal, friction=self.friction, max_force=self.max_force,
+                      torsion=self.torsion, force_set=self.force_set)
         fields.update(changes)
         return Contact(**fields)
 
@@ -139,15 +170,21 @@ class Contact:
             and np.array_equal(self.normal, other.normal)
             and self.friction == other.friction
             and self.max_force == other.max_force
+            and self.torsion == other.torsion
+            and (self.force_set is None) == (other.force_set is None)
+            and (self.force_set is None or np.array_equal(self.force_set, other.force_set))
         )
 
     def __hash__(self) -> int:
-        return hash((self.point.tobytes(), self.normal.tobytes(), self.friction, self.max_force))
+        fs = None if self.force_set is None else self.force_set.tobytes()
+        return hash((self.point.tobytes(), self.normal.tobytes(), self.friction, self.max_force, self.torsion, fs))
 
     def __repr__(self) -> str:
         return (
             f"Contact(point={self.point.tolist()}, normal={np.round(self.normal, 6).tolist()}, "
-            f"friction={self.friction}, max_force={self.max_force})"
+            f"friction={self.friction}, max_force={self.max_force}"
+            + (f", torsion={self.torsion}" if self.torsion else "")
+            + (f", force_set=<{len(self.force_set)} forces>" if self.force_set is not None else "") + ")"
         )
 
 
@@ -171,3 +208,23 @@ def _number(value, name: str) -> float:
     if not math.isfinite(x):
         raise NonFiniteError(f"{name} must be finite, got {x}")
     return x
+
+
+def _force_set(value, n: np.ndarray, dim: int) -> tuple[np.ndarray, float]:
+    """A finger's force polytope as a read-only (k, dim) array, and its largest normal force."""
+    try:
+        V = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidTypeError(f"force_set must be a (k, {dim}) array of forces in newtons, got {value!r}") from exc
+    if V.ndim != 2 or V.shape[1] != dim or V.shape[0] < 1:
+        raise InvalidForceError(f"force_set must be a (k, {dim}) array of forces in newtons, got shape {V.shape}")
+    if not np.all(np.isfinite(V)):
+        raise NonFiniteError("force_set has a non-finite entry")
+    top = float((V @ -n).max())
+    if not top > 0:
+        raise InvalidForceError(
+            "force_set has no force pressing into the object (-n . f > 0); accepted: forces on the object, "
+            "in the object frame, at least one with a positive normal component"
+        )
+    V.setflags(write=False)
+    return V, top

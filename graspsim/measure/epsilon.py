@@ -305,3 +305,115 @@ def _linf_radius(P: list[np.ndarray], dw: int) -> tuple[float, int]:
             return max(lower, 0.0), len(V)
         V = np.unique(np.vstack([V, new]), axis=0)
     raise SolverError(f"the L-infinity ball search did not settle in {_LINF_ROUNDS} hull rebuilds")
+
+
+# ------------------------------------------------------------------ Simox's OWS-normalised epsilon
+@dataclass(frozen=True)
+class OwsEpsilon:
+    """Simox GraspStudio's quality: the GWS L1 epsilon over the OWS epsilon (both unit forces).
+
+    value : ``gws.value / ows_value`` (dimensionless; < 0 when the grasp is not force closure,
+    the signed L1 epsilon's sign). gws : the grasp's :class:`Epsilon` (``epsilon_l1``).
+    ows_value : the object's epsilon: the inscribed radius about the torque origin of the hull of
+    the unit friction-pyramid wrenches at every exact OWS point (face corners), torques scaled
+    like the GWS's. friction : the coefficient used for the OWS. time_s : wall time.
+    """
+
+    value: float
+    gws: Epsilon
+    ows_value: float
+    friction: float
+    time_s: float
+
+    def __float__(self) -> float:
+        return float(self.value)
+
+
+def ows_epsilon(ows: ObjectWrenchSpace, friction: float, edges: int = 8, torque_scale="max_radius") -> float:
+    """The OWS's L1 epsilon: inscribed radius of ``conv{unit pyramid wrenches at every OWS point}``.
+
+    Every exact OWS point (face corner, with its face's normal) gets the friction pyramid of
+    ``friction`` with unit normal force, as a contact there would (Simox's OWS; it samples 300
+    surface points, this uses every face corner). The hull is never formed: its support function
+    is one matrix product, and the nearest facet is found on the hull of a growing set of support
+    points (the L-infinity search of :func:`epsilon_linf`, exact by the same certificate). Cached.
+    """
+    from graspsim.measure.contact import _number
+
+    mu = _number(friction, "friction")
+    if mu < 0:
+        raise InvalidInputError(f"friction must be >= 0, got {mu}")
+    s = 2 if ows.dim == 2 else int(edges)
+    lam = _torque_length(ows, torque_scale)
+    key = ("ows_epsilon", mu, s, lam)
+    if key in ows._cache:
+        return ows._cache[key]
+    n = -ows.directions  # the outward normal of each OWS point's face
+    P = ows.points
+    if ows.dim == 2:
+        t = np.stack([-n[:, 1], n[:, 0]], axis=1)
+        F = np.concatenate([-n + mu * t, -n - mu * t]) if mu > 0 else -n
+        X = np.concatenate([P, P]) if mu > 0 else P
+    elif mu == 0:
+        F, X = -n, P
+    else:
+        from graspsim.measure.forces import tangent_basis
+
+        T1 = np.empty_like(n)
+        T2 = np.empty_like(n)
+        for i, v in enumerate(n):  # the canonical tangents of measure.md, point by point
+            T1[i], T2[i] = tangent_basis(v)
+        th = 2.0 * np.pi * np.arange(s) / s
+        F = (-n[:, None, :] + mu * (np.cos(th)[None, :, None] * T1[:, None, :]
+                                    + np.sin(th)[None, :, None] * T2[:, None, :])).reshape(-1, 3)
+        X = np.repeat(P, s, axis=0)
+    from graspsim.measure.wrench import wrenches
+
+    W = wrenches(X, F, ows.origin)
+    W = np.unique(W, axis=0)
+    if lam != 1.0:
+        W[:, ows.dim :] /= lam
+    value, _ = _linf_radius([W], W.shape[1])
+    ows._cache[key] = value
+    return value
+
+
+def _torque_length(ows: ObjectWrenchSpace, torque_scale) -> float:
+    if isinstance(torque_scale, str) and torque_scale == "max_radius":
+        return float(np.linalg.norm(ows.vertices - ows.origin, axis=1).max())
+    if torque_scale is None:
+        return 1.0
+    lam = float(torque_scale)
+    if not np.isfinite(lam) or lam <= 0:
+        raise InvalidInputError(f"torque_scale must be 'max_radius', a positive length in metres, or None; got {torque_scale!r}")
+    return lam
+
+
+def epsilon_ows_normalised(ows: ObjectWrenchSpace, contacts, edges: int = 8, torque_scale="max_radius", *,
+                           friction: float | None = None, surface_tol: float | None = None) -> OwsEpsilon:
+    """Simox GraspStudio's grasp quality: ``epsilon_l1`` of the grasp over the OWS's epsilon.
+
+    ows : the object (needed: the OWS is the object's). contacts, edges, torque_scale, surface_tol :
+    as in :func:`epsilon_l1` (unit forces). friction : the OWS's pyramid coefficient; default the
+    contacts' common one (an error if they differ: give it). Simox measures both hulls' facet
+    offsets from each hull's centre and samples 300 surface points; this measures them from the
+    torque origin (the epsilon proper) and uses every face corner (docs/measure.md).
+    """
+    t0 = time.perf_counter()
+    if not isinstance(ows, ObjectWrenchSpace):
+        raise InvalidTypeError(f"ows must be an ObjectWrenchSpace, got {type(ows).__name__}")
+    cs = contact_list(contacts)
+    if friction is None:
+        mus = {c.friction for c in cs}
+        if len(mus) != 1:
+            raise InvalidInputError(
+                f"the contacts have different friction coefficients {sorted(mus)}; give friction= for the OWS"
+            )
+        friction = mus.pop()
+    gws = epsilon_l1(ows, cs, edges, torque_scale, "unit", surface_tol=surface_tol)
+    o = ows_epsilon(ows, friction, edges, torque_scale)
+    return OwsEpsilon(gws.value / o, gws, o, float(friction), time.perf_counter() - t0)
+
+
+#: Simox's name for it
+epsilon_simox = epsilon_ows_normalised

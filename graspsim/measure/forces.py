@@ -6,6 +6,11 @@ when ``mu_i = 0``. The set of forces finger ``i`` can press with (measure.md,
 ``H<=``) is the pyramid of edges ``F_i(-n + mu (cos t1 + sin t2))`` capped at normal
 force ``F_i``; written as rows ``A x <= b`` (side rows through 0, one cap row).
 ``G x`` is the net wrench about the origin.
+
+A soft finger (``Contact.torsion = gamma > 0``, 3D) has a fourth variable, the moment
+``tau`` about its normal (wrench ``[0 ; tau n]``), and its rows are the facets of the
+cone over ``conv{pyramid edges, (-n, +-gamma n)}``; its primitives add the two torsion
+generators. ``torsion = 0`` builds exactly the point contact's rows.
 """
 
 from __future__ import annotations
@@ -47,6 +52,73 @@ def pyramid_edges(contact: Contact, edges: int) -> np.ndarray:
     t1, t2 = tangent_basis(n)
     th = 2.0 * np.pi * np.arange(edges) / edges
     return F * (-n[None, :] + mu * (np.cos(th)[:, None] * t1 + np.sin(th)[:, None] * t2))
+
+
+def torsion_wrenches(contact: Contact, origin: np.ndarray) -> np.ndarray:
+    """A soft finger's two pure-torsion generators: normal force ``F`` with moment ``+-F gamma n`` (2, 6)."""
+    n, F, gamma = contact.normal, contact.max_force, contact.torsion
+    W = wrench_map(contact.point, origin)
+    f = W @ (-F * n)
+    out = np.stack([f, f])
+    out[0, 3:] += F * gamma * n
+    out[1, 3:] -= F * gamma * n
+    return out
+
+
+def _soft_rows(n: np.ndarray, mu: float, gamma: float, s: int) -> tuple[np.ndarray, np.ndarray]:
+    """Side rows (through 0) of a soft finger's cone over ``x = (f, tau)``, moment ``tau n``, and its cap.
+
+    The unit-normal-force section is the bipyramid ``conv{edges, (-n, +-gamma)}``: over each side
+    of the s-gon (outward tangent ``m``, offset ``h = mu cos(pi/s)``) two facets
+    ``m . f + h n . f +- (h / gamma) tau <= 0``; frictionless: ``+-tau + gamma n . f <= 0``."""
+    if mu == 0:  # x = (a, tau) with f = -a n
+        sides = np.array([[-gamma, 1.0], [-gamma, -1.0]])
+        return sides / np.linalg.norm(sides, axis=1, keepdims=True), np.array([1.0, 0.0])
+    t1, t2 = tangent_basis(n)
+    phi = 2.0 * np.pi * (np.arange(s) + 0.5) / s
+    m = np.cos(phi)[:, None] * t1 + np.sin(phi)[:, None] * t2
+    h = mu * np.cos(np.pi / s)
+    f = m + h * n
+    sides = np.vstack([np.hstack([f, np.full((s, 1), h / gamma)]), np.hstack([f, np.full((s, 1), -h / gamma)])])
+    sides = sides / np.linalg.norm(sides, axis=1, keepdims=True)
+    return sides, np.concatenate([-n, [0.0]])
+
+
+def polytope_rows(V: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The force polytope ``conv{0, rows of V}`` as ``f = B x``, ``rows x <= b`` (unit rows), and its
+    nonzero vertices (forces, (v, dim)).
+
+    ``B`` (dim, r) is an orthonormal basis of the span of ``V`` (r = 1..dim: a flat set, e.g. a
+    frictionless finger's segment, is kept exact in its own coordinates); facets through 0 get
+    ``b = 0`` exactly (the side rows), the others their offset."""
+    from scipy.spatial import ConvexHull
+
+    V = np.asarray(V, float)
+    scale = float(np.abs(V).max())
+    U, S, Vt = np.linalg.svd(V, full_matrices=False)
+    r = int(np.sum(S > 1e-12 * S[0]))
+    B = Vt[:r].T
+    Y = np.vstack([np.zeros((1, r)), V @ B])
+    if r == 1:
+        lo, hi = float(Y.min()), float(Y.max())
+        rows, off, keep = [], [], []
+        if hi > 0:
+            rows.append([1.0]); off.append(hi); keep.append(int(np.argmax(Y[:, 0])))
+        if lo < 0:
+            rows.append([-1.0]); off.append(-lo); keep.append(int(np.argmin(Y[:, 0])))
+        if hi <= 0 or lo >= 0:  # 0 is an end of the segment: the other side is a row through 0
+            rows.append([-1.0] if hi > 0 else [1.0]); off.append(0.0)
+        verts = np.array(sorted(set(keep)))
+        return B, np.array(rows), np.array(off), Y[verts] @ B.T
+    hull = ConvexHull(Y)
+    eq = hull.equations  # a . y + c <= 0, |a| = 1
+    off = -eq[:, -1]
+    off[np.abs(off) <= 1e-12 * scale] = 0.0
+    key = np.round(np.hstack([eq[:, :-1], off[:, None] / scale]), 12)
+    _, first = np.unique(key, axis=0, return_index=True)
+    first = np.sort(first)
+    verts = np.array([v for v in hull.vertices if np.abs(Y[v]).max() > 0])
+    return B, eq[first, :-1], off[first], Y[verts] @ B.T
 
 
 def check_edges(edges) -> int:
@@ -120,6 +192,29 @@ def force_model(contacts, origin: np.ndarray, edges: int = 8) -> ForceModel:
     for c in contacts:
         n, mu, F = c.normal, c.friction, c.max_force
         W = wrench_map(c.point, origin)
+        if c.force_set is not None:
+            # a finger given by its force polytope conv{0, V} (measure.md, "force sets")
+            B, rows, bvec, V = polytope_rows(c.force_set)
+            k = B.shape[1]
+            G_cols.append(W @ B)
+            row_blocks.append((col, k, rows, bvec, (-n) @ B))
+            blocks.append(slice(col, col + k))
+            bases.append(B)
+            prims.append(V @ W.T)
+            col += k
+            continue
+        if dim == 3 and c.torsion > 0:
+            # soft finger: x = (f, tau), the moment tau n about the normal (measure.md, soft fingers)
+            B = np.hstack([np.eye(3) if mu > 0 else -n[:, None], np.zeros((3, 1))])
+            sides, cap = _soft_rows(n, mu, c.torsion, s)
+            G_cols.append(np.hstack([W @ B[:, :-1], np.concatenate([np.zeros(3), n])[:, None]]))
+            k = B.shape[1]
+            row_blocks.append((col, k, np.vstack([sides, cap]), F))
+            blocks.append(slice(col, col + k))
+            bases.append(B)
+            prims.append(np.vstack([pyramid_edges(c, s) @ W.T, torsion_wrenches(c, origin)]))
+            col += k
+            continue
         if mu == 0:
             B = -n[:, None]
             sides = np.array([[-1.0]])
@@ -144,13 +239,22 @@ def force_model(contacts, origin: np.ndarray, edges: int = 8) -> ForceModel:
         prims.append(pyramid_edges(c, s) @ W.T)
         col += k
     p = col
-    R = sum(len(r) for _, _, r, _ in row_blocks)
+    R = sum(len(blk[2]) for blk in row_blocks)
     A = np.zeros((R, p))
     b = np.zeros(R)
     side = np.ones(R, dtype=bool)
     E = np.zeros((len(contacts), p))
     i = 0
-    for j, (c0, k, rows, F) in enumerate(row_blocks):
+    for j, blk in enumerate(row_blocks):
+        if len(blk) == 5:  # a force polytope: its own offsets and normal-force row
+            c0, k, rows, bvec, erow = blk
+            A[i : i + len(rows), c0 : c0 + k] = rows
+            b[i : i + len(rows)] = bvec
+            side[i : i + len(rows)] = bvec == 0
+            E[j, c0 : c0 + k] = erow
+            i += len(rows)
+            continue
+        c0, k, rows, F = blk
         A[i : i + len(rows), c0 : c0 + k] = rows
         b[i + len(rows) - 1] = F  # the cap is each contact's last row
         side[i + len(rows) - 1] = False

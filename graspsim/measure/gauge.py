@@ -44,7 +44,7 @@ class Solved:
 class GaugeSolver:
     """Exact ``gamma(d)`` for many wrench directions ``d`` of one force-closure grasp."""
 
-    def __init__(self, model: ForceModel):
+    def __init__(self, model: ForceModel, load: np.ndarray | None = None):
         self.model = model
         G = model.G
         U, S, Vt = np.linalg.svd(G)
@@ -58,7 +58,9 @@ class GaugeSolver:
             self.Gp = np.linalg.pinv(G)
         self.AGp = model.A @ self.Gp  # (R, dw)
         self.C = model.A @ self.N  # (R, m)
-        self.b = model.b
+        # a load w: the grasp produces rho d - w, so x = G+(rho d - w) + N y and the rows
+        # A x <= b read rho g(d) + C y <= b + A G+ w: the same LP with the caps shifted
+        self.b = model.b if load is None else model.b + self.AGp @ load
         self.m = self.N.shape[1]
         self._lp = None
         self.n_lps = 0

@@ -42,11 +42,13 @@ def initial_columns(DT: np.ndarray) -> np.ndarray:
 
 
 def helping_force(model: ForceModel, DT: np.ndarray, negative: str = "w1",
-                  tree: WrenchTree | None = None) -> tuple[float, np.ndarray, np.ndarray, int]:
+                  tree: WrenchTree | None = None, load: np.ndarray | None = None) -> tuple[float, np.ndarray, np.ndarray, int]:
     """Least total helping force.
 
     DT : (dw, K) disturbance wrenches ``-z_k`` as columns. Returns ``(total, ks, rho, n_lps)``:
     the optimum, the OWS points with nonzero ``rho`` and those ``rho`` [N].
+    load : a wrench ``w`` on the object besides the pushes: then ``sum_k rho_k d_k - w = G x``,
+    with ``x`` in ``H<=`` for ``negative="w1"`` (``H=`` for ``"full"``).
     tree : the OWS's box hierarchy (over the columns of ``DT``), if any: its leaf boxes
     price whole leaves at once (a leaf whose box has no reduced cost below the threshold
     holds no point that has), and it keeps the first columns, which do not depend on the grasp.
@@ -54,7 +56,10 @@ def helping_force(model: ForceModel, DT: np.ndarray, negative: str = "w1",
     dw, p = model.G.shape
     K = DT.shape[1]
     E, e = effort_rows(model, negative)
-    As = model.A[model.side]
+    As, bs = model.A[model.side], np.zeros(int(model.side.sum()))
+    if load is not None and negative == "w1":
+        # under a load: sum rho_k d_k - w = G x with x in H<= (each finger 0..F_i), docs/measure.md "Loads"
+        As, bs, E, e = model.A, model.b, E[:0], e[:0]
     ns, ne = As.shape[0], E.shape[0]
     if tree is None:
         S = initial_columns(DT)
@@ -71,8 +76,9 @@ def helping_force(model: ForceModel, DT: np.ndarray, negative: str = "w1",
     c = np.concatenate([np.zeros(p), np.full(2 * dw, big)])
     lo = np.concatenate([np.full(p, -INF), np.zeros(2 * dw)])
     hi = np.full(p + 2 * dw, INF)
-    rlo = np.concatenate([np.zeros(dw), np.full(ns, -INF), e])
-    rhi = np.concatenate([np.zeros(dw), np.zeros(ns), e])
+    w = np.zeros(dw) if load is None else load
+    rlo = np.concatenate([w, np.full(ns, -INF), e])
+    rhi = np.concatenate([w, bs, e])
     lp = LinearProgram(c, A, rlo, rhi, lo, hi)
     cols = list(S)
     lp.add_cols(np.ones(len(S)), np.zeros(len(S)), np.full(len(S), INF), _rho_cols(DT[:, S], nrow))

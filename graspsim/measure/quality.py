@@ -20,6 +20,7 @@ from graspsim.errors import (
 from graspsim.measure.contact import Contact
 from graspsim.measure.forces import ForceModel, force_model
 from graspsim.measure.gauge import GaugeSolver
+from graspsim.measure.loads import check_load, load_about
 from graspsim.measure.negative import NEGATIVE_SETS, helping_force
 from graspsim.measure.ows import ObjectWrenchSpace
 from graspsim.measure.positive import max_gauge
@@ -222,9 +223,14 @@ def scaled_contacts(contacts, factor: float) -> list[Contact]:
     out = []
     for c in contacts:
         d = object.__new__(Contact)
-        for name in ("point", "normal", "friction"):
+        for name in ("point", "normal", "friction", "torsion"):
             object.__setattr__(d, name, getattr(c, name))
         object.__setattr__(d, "max_force", c.max_force / factor)
+        fs = c.force_set
+        if fs is not None:
+            fs = fs / factor
+            fs.setflags(write=False)
+        object.__setattr__(d, "force_set", fs)
         out.append(d)
     return out
 
@@ -285,6 +291,8 @@ def _unscale(q: "Quality", s: float) -> "Quality":
     extra = dict(q.extra)
     if "helping_rho" in extra:
         extra["helping_rho"] = extra["helping_rho"] * s
+    if "load" in extra:
+        extra["load"] = extra["load"] * s
     value, total, rho_min = q.value * s, q.helping_total * s, q.rho_min * s
     if not all(math.isfinite(x) for x in (value, total, rho_min)):
         raise InvalidForceError(f"max forces around {s:g} N make M overflow; express them in another unit")
@@ -300,6 +308,7 @@ def grasp_quality(
     *,
     negative: str = "w1",
     surface_tol: float | None = None,
+    load=None,
 ) -> Quality:
     """The signed measure M of a grasp, exactly (measure.md), with its fatal spot or helping forces.
 
@@ -311,22 +320,33 @@ def grasp_quality(
     that check; the normals are checked whatever it is: docs/errors.md). The max forces may
     have any finite positive scale: they are divided by a power of two near the largest
     internally and the results scaled back (M is positively homogeneous in them).
+    load : a wrench [N, N m about ``ows.origin``] acting on the object besides the push (6
+    numbers, 3 in 2D; :func:`graspsim.gravity_wrench` builds gravity's), or None. Then
+    ``M = min_k max{rho >= 0 : rho (-z_k) - w in H<=}`` when the grasp holds ``-w`` strictly
+    inside ``H<=``; otherwise minus the least total helping push that, with each finger
+    0..F_i, holds the load (docs/measure.md, "Loads"). None or all zeros: no load, today's M.
     """
     if not isinstance(negative, str) or negative not in NEGATIVE_SETS:
         raise InvalidInputError(f"negative must be one of {list(NEGATIVE_SETS)}, got {negative!r}")
     t0 = time.perf_counter()
     if not isinstance(ows, ObjectWrenchSpace):
         raise InvalidTypeError(f"ows must be an ObjectWrenchSpace, got {type(ows).__name__}")
-    ows = well_placed(ows)
+    w = check_load(load, ows.dim)
+    near = well_placed(ows)
+    if w is not None and near is not ows:
+        w = load_about(w, ows.origin, near.origin)
+    ows = near
     contacts = contact_list(contacts)
     s = force_scale(contacts)
     if s != 1.0:
         contacts = scaled_contacts(contacts, s)
+        if w is not None:
+            w = w / s
     if not negligible(contacts):
-        return _unscale(_quality(ows, contacts, edges, negative, surface_tol, t0), s)
+        return _unscale(_quality(ows, contacts, edges, negative, surface_tol, t0, load=w), s)
     prepare(ows, contacts, edges, surface_tol, scaled=True)  # every contact is checked
-    q = _quality(ows, drop_negligible(contacts, s), edges, negative, surface_tol, t0, check=False)
-    if not q.force_closure and negative == "w1":
+    q = _quality(ows, drop_negligible(contacts, s), edges, negative, surface_tol, t0, check=False, load=w)
+    if not q.force_closure and negative == "w1" and w is None:
         # the negligible fingers' wrenches lie within the zero of 0, so 0 is within the zero of
         # W1 (effort-normalised): the least helping force is below the zero, the grasp marginal
         q = Quality(value=0.0, force_closure=False, fatal=None, helping=(), helping_total=0.0, rho_min=0.0,
@@ -335,8 +355,10 @@ def grasp_quality(
     return _unscale(q, s)
 
 
-def _quality(ows, contacts, edges, negative, surface_tol, t0, check: bool = True) -> Quality:
+def _quality(ows, contacts, edges, negative, surface_tol, t0, check: bool = True, load=None) -> Quality:
     model = prepare(ows, contacts, edges, surface_tol, scaled=True, check=check)
+    if load is not None:
+        return _loaded(ows, model, negative, t0, load)
     solver = GaugeSolver(model)
     zero = tol.zero * model.scale
     fc = False
@@ -363,4 +385,42 @@ def _quality(ows, contacts, edges, negative, surface_tol, t0, check: bool = True
         value=-total, force_closure=False, fatal=None, helping=helping, helping_total=total, rho_min=0.0,
         time_s=time.perf_counter() - t0, n_lps=n_lps + (1 if solver.full_rank else 0), negative=negative,
         extra={"helping_index": ks, "helping_rho": rho},
+    )
+
+
+def _loaded(ows, model, negative, t0, load) -> Quality:
+    """M under a load ``w`` (docs/measure.md, "Loads"): the positive branch when ``-w`` is strictly
+    inside ``H<=`` (the gauge LPs with the caps shifted by ``A G+ w``), else minus the least helping
+    push that holds the load with each finger 0..F_i (``H=`` for ``negative="full"``)."""
+    plain = GaugeSolver(model)
+    zero = tol.zero * model.scale
+    fc = plain.full_rank and plain.center()[0] > zero
+    n_lps = 1 if plain.full_rank else 0
+    holds = False
+    if plain.full_rank:
+        solver = GaugeSolver(model, load)
+        margin, y0 = solver.center()
+        holds = margin > zero
+        n_lps += 1
+    extra = {"load": load.copy(), "holds_load": holds}
+    if holds:
+        gamma, k = max_gauge(solver, disturbances_t(ows), y0, wrench_tree(ows))
+        M = 1.0 / gamma
+        fatal = FatalSpot(face=int(ows.faces[k]), point=ows.points[k].copy(), force=M * ows.directions[k])
+        return Quality(
+            value=M, force_closure=fc, fatal=fatal, helping=(), helping_total=0.0, rho_min=M,
+            time_s=time.perf_counter() - t0, n_lps=solver.n_lps + n_lps, negative=negative,
+            extra={**extra, "fatal_index": k},
+        )
+    total, ks, rho, n = helping_force(model, disturbances_t(ows), negative, wrench_tree(ows), load=load)
+    if total <= zero:
+        total, ks, rho = 0.0, ks[:0], rho[:0]
+    helping = tuple(
+        HelpingForce(face=int(ows.faces[k]), point=ows.points[k].copy(), force=r * ows.directions[k])
+        for k, r in sorted(zip(ks.tolist(), rho.tolist()), key=lambda kr: -kr[1])
+    )
+    return Quality(
+        value=-total, force_closure=fc, fatal=None, helping=helping, helping_total=total, rho_min=0.0,
+        time_s=time.perf_counter() - t0, n_lps=n + n_lps, negative=negative,
+        extra={**extra, "helping_index": ks, "helping_rho": rho},
     )

@@ -17,6 +17,7 @@ import numpy as np
 from graspsim.errors import InvalidInputError
 from graspsim.measure.closure import force_closure_of
 from graspsim.measure.forces import ForceModel
+from graspsim.measure.loads import check_load
 from graspsim.measure.lp import INF, LinearProgram
 from graspsim.measure.negative import NEGATIVE_SETS
 from graspsim.measure.quality import FatalSpot, HelpingForce, Quality, prepare
@@ -40,9 +41,13 @@ def minkowski_points(model: ForceModel) -> np.ndarray:
     return out
 
 
-def rho_lps(model: ForceModel, D: np.ndarray, generators: str = "primitive") -> np.ndarray:
-    """``rho(d)`` over the bounded a-GWS for every row of ``D``, one LP each (eq. 12)."""
+def rho_lps(model: ForceModel, D: np.ndarray, generators: str = "primitive", load=None) -> np.ndarray:
+    """``rho(d)`` over the bounded a-GWS for every row of ``D``, one LP each (eq. 12).
+
+    load : a wrench ``w`` besides the push: ``max {rho >= 0 : rho d - w in H<=}``, 0 where no
+    ``rho >= 0`` is feasible (the grasp cannot hold the load)."""
     dw = model.dw
+    w = np.zeros(dw) if load is None else np.asarray(load, float)
     if generators == "primitive":
         W = np.vstack(model.primitives).T  # (dw, N)
         sizes = [len(P) for P in model.primitives]
@@ -54,15 +59,15 @@ def rho_lps(model: ForceModel, D: np.ndarray, generators: str = "primitive") -> 
         for i, s in enumerate(sizes):
             A[dw + i, start : start + s] = 1.0
             start += s
-        rlo = np.concatenate([np.zeros(dw), np.full(len(sizes), -INF)])
-        rhi = np.concatenate([np.zeros(dw), np.ones(len(sizes))])
+        rlo = np.concatenate([-w, np.full(len(sizes), -INF)])
+        rhi = np.concatenate([-w, np.ones(len(sizes))])
     elif generators == "minkowski":
         V = minkowski_points(model).T
         N = V.shape[1]
         A = np.zeros((dw + 1, N + 1))
         A[:dw, :N] = V
         A[dw, :N] = 1.0
-        rlo = np.concatenate([np.zeros(dw), [1.0]])
+        rlo = np.concatenate([-w, [1.0]])
         rhi = rlo.copy()
     else:
         raise InvalidInputError(f"generators must be 'primitive' or 'minkowski', got {generators!r}")
@@ -76,27 +81,32 @@ def rho_lps(model: ForceModel, D: np.ndarray, generators: str = "primitive") -> 
         for r in range(dw):
             lp.set_coeff(r, N, -d[r])
         status, z, obj, *_ = lp.solve()
+        if status == "infeasible" and load is not None:
+            return 0.0
         return obj if status == "optimal" else np.inf
 
     for k, d in enumerate(D):
         rho = solve(d)
-        if 0 < rho < 0.1 or 10 < rho < np.inf:
+        if load is None and (0 < rho < 0.1 or 10 < rho < np.inf):
             # HiGHS's tolerances are absolute: re-solve with d scaled so that rho is about 1
             rho = solve(rho * d) * rho
         out[k] = rho
     return out
 
 
-def helping_lp(model: ForceModel, D: np.ndarray, negative: str = "w1") -> tuple[float, np.ndarray]:
-    """Eqs. 13-14 as one LP over every OWS point: ``(min sum rho, rho)``."""
+def helping_lp(model: ForceModel, D: np.ndarray, negative: str = "w1", load=None) -> tuple[float, np.ndarray]:
+    """Eqs. 13-14 as one LP over every OWS point: ``(min sum rho, rho)``.
+
+    load : a wrench ``w``: ``sum rho_k d_k - w = sum a_ij w_ij`` with ``sum_j a_ij <= 1`` per finger
+    (``H<=``; ``= 1`` for ``negative="full"``)."""
     if negative not in NEGATIVE_SETS:
         raise InvalidInputError(f"negative must be one of {list(NEGATIVE_SETS)}, got {negative!r}")
     dw = model.dw
     W = np.vstack(model.primitives).T
     sizes = [len(P) for P in model.primitives]
     N, K = W.shape[1], D.shape[0]
-    groups = [np.ones(N)] if negative == "w1" else []
-    if negative == "full":
+    groups = [np.ones(N)] if negative == "w1" and load is None else []
+    if negative == "full" or load is not None:
         start = 0
         for s in sizes:
             g = np.zeros(N)
@@ -108,9 +118,13 @@ def helping_lp(model: ForceModel, D: np.ndarray, negative: str = "w1") -> tuple[
     A[:dw, K:] = -W
     for i, g in enumerate(groups):
         A[dw + i, K:] = g
-    rlo = np.concatenate([np.zeros(dw), np.ones(len(groups))])
+    w = np.zeros(dw) if load is None else np.asarray(load, float)
+    rlo = np.concatenate([w, np.ones(len(groups))])
+    rhi = rlo.copy()
+    if load is not None and negative == "w1":
+        rlo[dw:] = -INF
     c = np.concatenate([np.ones(K), np.zeros(N)])
-    lp = LinearProgram(c, A, rlo, rlo.copy(), np.zeros(K + N), np.full(K + N, INF))
+    lp = LinearProgram(c, A, rlo, rhi, np.zeros(K + N), np.full(K + N, INF))
     status, z, obj, *_ = lp.solve()
     if status != "optimal":
         raise InvalidInputError(f"helping-force LP ended {status} (is the mesh open?)")
@@ -118,28 +132,38 @@ def helping_lp(model: ForceModel, D: np.ndarray, negative: str = "w1") -> tuple[
 
 
 def reference_quality(ows, contacts, edges: int = 8, *, negative: str = "w1", generators: str = "primitive",
-                      points=None, surface_tol=None) -> Quality:
-    """M by the literal route (slow: one LP per OWS point). ``points``: optional subset of OWS indices."""
+                      points=None, surface_tol=None, load=None) -> Quality:
+    """M by the literal route (slow: one LP per OWS point). ``points``: optional subset of OWS indices.
+
+    load : as in :func:`graspsim.grasp_quality` (about ``ows.origin``): every point's
+    ``max {rho >= 0 : rho d - w in H<=}`` by its LP; positive branch when their minimum is above
+    zero, else the helping-force LP holding the load."""
     t0 = time.perf_counter()
     contacts = list(contacts)
     model = prepare(ows, contacts, edges, surface_tol)
+    w = check_load(load, ows.dim)
     idx = np.arange(len(ows)) if points is None else np.asarray(points)
     D = -ows.wrenches[idx]
     zero = tol.zero * model.scale
-    if force_closure_of(model):
-        rho = rho_lps(model, D, generators)
+    fc = force_closure_of(model)
+    rho = None
+    if w is not None:
+        rho = rho_lps(model, D, generators, load=w)
+    if (w is None and fc) or (w is not None and rho.min() > zero):
+        if rho is None:
+            rho = rho_lps(model, D, generators)
         i = int(np.argmin(rho))
         k = int(idx[i])
         M = float(rho[i])
         fatal = FatalSpot(int(ows.faces[k]), ows.points[k].copy(), M * ows.directions[k])
-        return Quality(M, True, fatal, (), 0.0, M, time.perf_counter() - t0, len(D), "reference", negative,
+        return Quality(M, fc, fatal, (), 0.0, M, time.perf_counter() - t0, len(D), "reference", negative,
                        {"fatal_index": k, "rho": rho})
-    total, rho = helping_lp(model, D, negative)
+    total, rho = helping_lp(model, D, negative, load=w)
     nz = np.flatnonzero(rho > zero * 1e-3)
     helping = tuple(HelpingForce(int(ows.faces[idx[i]]), ows.points[idx[i]].copy(), rho[i] * ows.directions[idx[i]])
                     for i in nz[np.argsort(-rho[nz])])
     total = 0.0 if total <= zero else total
-    return Quality(-total, False, None, helping, total, 0.0, time.perf_counter() - t0, 1, "reference", negative,
+    return Quality(-total, fc if w is not None else False, None, helping, total, 0.0, time.perf_counter() - t0, 1, "reference", negative,
                    {"rho_all": rho})
 
 

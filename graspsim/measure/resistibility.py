@@ -56,7 +56,8 @@ def blue_red(values: np.ndarray) -> np.ndarray:
     return out
 
 
-def corner_gauges(solver: GaugeSolver, DT: np.ndarray, fc: bool = True, tree: WrenchTree | None = None) -> np.ndarray:
+def corner_gauges(solver: GaugeSolver, DT: np.ndarray, fc: bool = True, tree: WrenchTree | None = None,
+                  bases: np.ndarray | None = None) -> np.ndarray:
     """Exact ``gamma`` (``inf`` where ``rho = 0``) for every column of ``DT`` (dw, K).
 
     For a grasp that is not force closure (``fc=False``), a direction no positive
@@ -67,10 +68,18 @@ def corner_gauges(solver: GaugeSolver, DT: np.ndarray, fc: bool = True, tree: Wr
     the leaves that still hold undecided points; a leaf wholly inside the certified cone is
     settled without a per-point test, a leaf wholly outside is skipped, and only the
     leaves the cone's boundary crosses are tested point by point. The points settled,
-    and the order of the LPs, are those of the plain route.
+    and the order of the LPs, are those of the plain route, until the LPs' cones get
+    small (force closure only): once an LP settles fewer than :data:`BATCH_AFTER` of the
+    points left, the rest solve their LPs together (:func:`batch_dual_simplex`, each from
+    the found basis with the largest lower bound ``T[m] . d``); each still ends on an
+    optimal basis, so the values are the same to rounding (a point the batch leaves, rare,
+    gets its own LP).
+
+    ``bases`` (K, m + 1) int, filled where given (tree route, force closure): the active
+    rows of the optimal basis of each point (-1 where its basis had a fixed column).
     """
     if tree is not None:
-        return _corner_gauges_tree(solver, DT, fc, tree)
+        return _corner_gauges_tree(solver, DT, fc, tree, bases)
     K = DT.shape[1]
     gamma = np.full(K, np.nan)
     m = solver.m
@@ -107,8 +116,10 @@ def corner_gauges(solver: GaugeSolver, DT: np.ndarray, fc: bool = True, tree: Wr
     return gamma
 
 
-def _corner_gauges_tree(solver: GaugeSolver, DT: np.ndarray, fc: bool, tree: WrenchTree) -> np.ndarray:
+def _corner_gauges_tree(solver: GaugeSolver, DT: np.ndarray, fc: bool, tree: WrenchTree,
+                        bases: np.ndarray | None = None) -> np.ndarray:
     K = DT.shape[1]
+    found: list[tuple[np.ndarray, np.ndarray]] = []  # (T[m], active rows) of each row-only optimal basis
     gamma = np.full(K, np.nan)
     m = solver.m
     slack = tol.certify * max(1.0, solver.model.scale)
@@ -122,10 +133,12 @@ def _corner_gauges_tree(solver: GaugeSolver, DT: np.ndarray, fc: bool, tree: Wre
     left = np.bincount(tree.leaf_of[~decided], minlength=len(tree.starts) - 1)  # undecided per leaf
     ptr = 0
 
-    def settle(pts: np.ndarray, values) -> None:
+    def settle(pts: np.ndarray, values, rows=None) -> None:
         gamma[pts] = values
         decided[pts] = True
         left[:] -= np.bincount(tree.leaf_of[pts], minlength=len(left))
+        if bases is not None and rows is not None:
+            bases[pts] = rows
 
     def classify(upper: np.ndarray, lower: np.ndarray, open_: np.ndarray):
         """(leaves wholly inside, leaves the boundary crosses) among the open leaves."""
@@ -164,10 +177,13 @@ def _corner_gauges_tree(solver: GaugeSolver, DT: np.ndarray, fc: bool, tree: Wre
             settle(np.concatenate([pts, cp]), np.inf)
             continue
         cert = solver.certifier(sol)
-        settle(np.array([k]), sol.gamma)
+        rows = np.flatnonzero(sol.rows) if not sol.cols.any() else None
+        settle(np.array([k]), sol.gamma, rows)
         if cert is None:
             continue
         H, T = cert
+        if rows is not None:
+            found.append((T[m], rows))
         open_ = np.flatnonzero(left > 0)
         if open_.size == 0:
             break
@@ -183,8 +199,127 @@ def _corner_gauges_tree(solver: GaugeSolver, DT: np.ndarray, fc: bool, tree: Wre
         ok = (H @ Dc).max(axis=0) <= slack
         pts = np.concatenate([pts, cp[ok]])
         if pts.size:
-            settle(pts, T[m] @ DT[:, pts])
+            settle(pts, T[m] @ DT[:, pts], rows)
+        rest = K - int(decided.sum())
+        if fc and found and rest and pts.size < BATCH_AFTER * rest:
+            _batch_rest(solver, DT, gamma, decided, found, bases)
+            break
+    # the points the batch left (rare) by single LPs
+    for k in np.flatnonzero(~decided):
+        sol = solver.solve(DT[:, k], strict=fc)
+        gamma[k] = sol.gamma if isinstance(sol, Solved) else np.inf
+        if bases is not None and isinstance(sol, Solved) and not sol.cols.any():
+            bases[k] = np.flatnonzero(sol.rows)
     return gamma
+
+
+#: the LP loop hands the points left to the vectorised dual simplex once an LP settles fewer
+#: than this fraction of them (force closure)
+BATCH_AFTER = 0.005
+#: most pivots of the vectorised dual simplex per point (then a single LP)
+MAX_PIVOTS = 60
+#: lower bounds (bases x points) evaluated at a time when choosing start bases
+BLOCK = 2_000_000
+
+
+def _batch_rest(solver: GaugeSolver, DT: np.ndarray, gamma: np.ndarray, decided: np.ndarray, found, bases) -> None:
+    """Settle the undecided points by :func:`batch_dual_simplex`, each from the found basis with the
+    largest lower bound ``T[m] . d`` (weak duality: the best guess of its optimal basis)."""
+    m = solver.m
+    M = np.hstack([solver.C, -solver.b[:, None]])
+    acts = np.array([r for _, r in found])
+    Binv, ok = _inverses(M[acts])
+    ok &= (-Binv[:, m, :]).min(axis=1) >= -1e-9
+    valid = np.flatnonzero(ok)
+    if valid.size == 0:
+        return
+    todo = np.flatnonzero(~decided)
+    F = np.array([t for t, _ in found])[valid]
+    step = max(1, BLOCK // len(valid))
+    st = np.concatenate([valid[np.argmax(F @ DT[:, todo[a:a + step]], axis=0)] for a in range(0, todo.size, step)])
+    h = -(DT[:, todo].T @ solver.AGp.T)
+    act, z, conv, _ = batch_dual_simplex(M, h, acts[st], Binv[st])
+    gamma[todo[conv]] = z[conv, m]
+    decided[todo[conv]] = True
+    if bases is not None:
+        bases[todo[conv]] = act[conv]
+
+
+def batch_dual_simplex(M: np.ndarray, h: np.ndarray, start: np.ndarray, Binv: np.ndarray | None = None,
+                       max_pivots: int = MAX_PIVOTS):
+    """``min t  s.t.  M z <= h_k`` for many right-hand sides at once, by the dual simplex.
+
+    M : (R, m + 1) rows in ``z = (y', t)``; h : (n, R) one right-hand side per row;
+    start : (n, m + 1) active rows of a dual-feasible basis per right-hand side; Binv : their
+    inverses ``inv(M[start])`` (n, m + 1, m + 1), computed when not given. The costs do not
+    depend on ``h``, so a basis whose duals are >= 0 stays dual feasible; each pivot brings
+    in the most violated row and takes out the active row of least dual ratio, as
+    :meth:`GaugeSolver._dual_simplex` does for one ``h``; the inverse is updated by the
+    row-replacement (Sherman-Morrison) formula. Returns (active rows (n, m + 1) sorted,
+    z (n, m + 1), converged (n,) bool, pivots (n,) int): converged where the basis ended
+    primal feasible (an optimal basis, ``gamma = z[:, m]``); not where a basis was singular
+    or not dual feasible, the LP had no solution, or ``max_pivots`` ran out.
+    """
+    n, m1 = start.shape
+    m = m1 - 1
+    act = np.array(start, dtype=np.int64)
+    z = np.zeros((n, m1))
+    conv = np.zeros(n, dtype=bool)
+    piv = np.zeros(n, dtype=np.int64)
+    if n == 0:
+        return act, z, conv, piv
+    if Binv is None:
+        Binv, good = _inverses(M[act])
+    else:
+        Binv, good = np.array(Binv, dtype=float), np.ones(n, dtype=bool)
+    eps = 1e-12 * np.maximum(1.0, np.abs(h).max(axis=1))
+    live = np.flatnonzero(good)
+    A, B, Hl, E = act[live], Binv[live], h[live], eps[live]
+    for it in range(max_pivots + 1):
+        if live.size == 0:
+            break
+        mu = -B[:, m, :]                                         # duals of the active rows
+        ok = mu.min(axis=1) >= -1e-9
+        zl = np.einsum("nij,nj->ni", B, np.take_along_axis(Hl, A, axis=1))
+        r = zl @ M.T - Hl                                        # row residuals, feasible where <= eps
+        q = np.argmax(r, axis=1)
+        fin = ok & (r[np.arange(live.size), q] <= E)
+        idx = live[fin]
+        z[idx], conv[idx], act[idx], piv[idx] = zl[fin], True, A[fin], it
+        go = np.flatnonzero(ok & ~fin)
+        if it == max_pivots or go.size == 0:
+            break
+        A, B, Hl, E, q, mu, live = A[go], B[go], Hl[go], E[go], q[go], mu[go], live[go]
+        w = np.einsum("nj,nji->ni", M[q], B)                    # the entering row in the basis
+        pos = w > 1e-12 * np.abs(w).max(axis=1, keepdims=True)
+        has = pos.any(axis=1)                                    # none: no solution (Farkas), leave it
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out = np.argmin(np.where(pos, mu / w, np.inf), axis=1)
+        A, B, Hl, E, q, w, out, live = A[has], B[has], Hl[has], E[has], q[has], w[has], out[has], live[has]
+        rows = np.arange(live.size)
+        A[rows, out] = q
+        # row ``out`` of the basis becomes M[q]: B' = B - B[:, out] (w - e_out) / w_out
+        col = B[rows, :, out] / w[rows, out][:, None]
+        w[rows, out] -= 1.0
+        B -= col[:, :, None] * w[:, None, :]
+    act.sort(axis=1)
+    return act, z, conv, piv
+
+
+def _inverses(Ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverses of a stack of square matrices; singular ones flagged False (and left as zeros)."""
+    try:
+        return np.linalg.inv(Ms), np.ones(len(Ms), dtype=bool)
+    except np.linalg.LinAlgError:
+        out = np.zeros_like(Ms)
+        ok = np.zeros(len(Ms), dtype=bool)
+        for i, A in enumerate(Ms):
+            try:
+                out[i] = np.linalg.inv(A)
+                ok[i] = True
+            except np.linalg.LinAlgError:
+                pass
+        return out, ok
 
 
 def resistibility(ows: ObjectWrenchSpace, contacts, edges: int = 8, *, surface_tol=None) -> Resistibility:

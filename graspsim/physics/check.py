@@ -72,6 +72,8 @@ class GraspCheck:
     reference: float = float("nan")
     runs: tuple[ControllerRun, ...] = ()
     rho_gravity: float = float("nan")
+    #: [N] with gravity on: M under the weight as a load (grasp_quality(..., load=)), nan when off
+    measure_gravity: float = float("nan")
 
     @property
     def search(self) -> BreakingPush | None:
@@ -168,6 +170,11 @@ def check_grasp(robot, result, friction: float, settings: SimSettings | None = N
     rho_n = resist(contacts, point, u, edges=edges)
     w_g = gravity_wrench(robot.mesh, s.density, R) if s.gravity else None
     rho_g = resist(contacts, point, u, edges=edges, offset=w_g) if s.gravity else None
+    if s.gravity:  # M under the weight: the load about the OWS origin (w_g is about the frame origin)
+        from graspsim.measure.loads import load_about
+
+        m_g = grasp_quality(robot.ows, contacts, edges=edges, surface_tol=float("inf"),
+                            load=load_about(w_g, np.zeros(3), robot.ows.origin)).value
     rho_t = resist(contacts, point, u, edges=edges, jacobians=jac, torque_low=lo, torque_high=hi, rotation=R,
                    offset=w_g)
     bound, ref = applicable_reference(M, rho_t, s.bound_tol, rho_g)
@@ -184,4 +191,5 @@ def check_grasp(robot, result, friction: float, settings: SimSettings | None = N
         runs.append(ControllerRun(name, st, search, rho_s))
     return GraspCheck(M, True, rho_t, rho_n, fatal_is_corner(robot.mesh, point, int(q.fatal.face)),
                       float(sim.info["mass"]), sim.collision, bound, float(ref), tuple(runs),
-                      float("nan") if rho_g is None else float(rho_g))
+                      float("nan") if rho_g is None else float(rho_g),
+                      measure_gravity=float(m_g) if s.gravity else float("nan"))

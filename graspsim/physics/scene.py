@@ -101,7 +101,8 @@ def _axis_quat(axis, angle: float) -> np.ndarray:
     return res
 
 
-def add_free_object(spec: mujoco.MjSpec, mesh, pose, friction: float, s: SimSettings, contacts=None) -> str:
+def add_free_object(spec: mujoco.MjSpec, mesh, pose, friction: float, s: SimSettings, contacts=None,
+                    tips=None) -> str:
     """Add the object as a free body to ``spec``; returns the collision mode used.
 
     mesh : trimesh.Trimesh, metres (object frame). pose : (R (3, 3), t (3,)) object ->
@@ -115,8 +116,8 @@ def add_free_object(spec: mujoco.MjSpec, mesh, pose, friction: float, s: SimSett
     each contact (:func:`graspsim.physics.patches.exact_pieces`, their outer faces are
     the mesh's faces) and nothing else, while finger links, palm and arm collide with the
     object's convex decomposition (:mod:`graspsim.physics.decomposition`; its convex hull
-    when no decomposition can be had). For that split the tip geoms ``tip*_geom`` already
-    in ``spec`` get contype TIP_CONTYPE.
+    when no decomposition can be had). For that split the tip geoms already in ``spec``
+    (``tips``: their names; default every ``tip*_geom``) get contype TIP_CONTYPE.
     """
     from graspsim.physics.patches import exact_pieces, surface_patches
 
@@ -150,7 +151,7 @@ def add_free_object(spec: mujoco.MjSpec, mesh, pose, friction: float, s: SimSett
         from graspsim.physics.decomposition import decomposition
 
         for g in spec.geoms:  # fingertips see only the exact pieces
-            if g.name.startswith("tip") and g.name.endswith("_geom"):
+            if (g.name in tips) if tips is not None else (g.name.startswith("tip") and g.name.endswith("_geom")):
                 g.contype = TIP_CONTYPE
         dec = decomposition(mesh)
         bulk = list(dec.pieces) if dec is not None else [np.asarray(mesh.vertices, float)]
@@ -182,13 +183,21 @@ def hand_scene(robot, q: np.ndarray, finger_forces, contacts, friction: float,
     q : (nq,) float [rad] from IK. finger_forces : the step's per-finger
     ``FingerForce`` (F_i, and for the servo its torques set the squeeze). contacts :
     one ``graspsim.Contact`` per finger (object frame; the force controller's planned
-    normals), or for the servo only (3, 3) contact points [m]. friction : mu.
+    normals), or for the servo only (n, 3) contact points [m]. friction : mu.
+    The hand is ``robot``'s: its fingers (``robot.fingers``: joints, tip geoms) are driven,
+    every other joint (the arm's) is folded into its body.
     """
-    from graspsim.robot.model import ARM_JOINTS, FINGER_JOINTS, FINGERS, load_spec
+    from graspsim.robot.model import load_spec
 
     s = settings or SimSettings()
+    fingers = robot.fingers
+    tip_names = tuple(robot.model.geom(f.tip_geom if f.tip_geom >= 0 else f"tip{f.number}_geom").name
+                      for f in fingers)
+    finger_joints = [f.joint_names or tuple(robot.model.joint(j).name for j in f.joints) for f in fingers]
+    owned = {name for names in finger_joints for name in names}
+    arm_joints = {robot.model.joint(j).name for j in range(robot.model.njnt)} - owned
     has_normals = all(hasattr(c, "normal") for c in contacts)
-    if s.controller == "force" and not (has_normals and len(contacts) == len(FINGERS)):
+    if s.controller == "force" and not (has_normals and len(contacts) == len(fingers)):
         raise InvalidInputError("the force controller needs one graspsim.Contact (point and normal) per finger")
     points = np.array([np.asarray(c.point, float) if has_normals else np.asarray(c, float) for c in contacts])
     if robot.mesh is None:
@@ -201,19 +210,18 @@ def hand_scene(robot, q: np.ndarray, finger_forces, contacts, friction: float,
     qadr = {robot.model.joint(j).name: int(robot.model.jnt_qposadr[j]) for j in range(robot.model.njnt)}
     # hold the arm still: fold each arm angle into its body and drop the joint and its motor
     for act in list(spec.actuators):
-        if act.target in ARM_JOINTS:
+        if act.target in arm_joints:
             spec.delete(act)
     for body in spec.bodies:
         for j in list(body.joints):
-            if j.name in ARM_JOINTS:
+            if j.name in arm_joints:
                 if np.linalg.norm(np.asarray(j.pos)) > 1e-12:
                     raise RobotError(f"arm joint {j.name} is not at its body's origin; cannot fold it")
                 body.quat = _quat_mul(np.asarray(body.quat), _axis_quat(j.axis, q[qadr[j.name]]))
                 spec.delete(j)
     targets: dict[str, float] = {}
-    for i, ff in zip(FINGERS, finger_forces):
-        for k, jn in enumerate(FINGER_JOINTS):
-            name = f"f{i}_{jn}"
+    for names, ff in zip(finger_joints, finger_forces):
+        for k, name in enumerate(names):
             targets[name] = q[qadr[name]] + s.squeeze * float(ff.torques[k]) / s.kp
     for act in spec.actuators:
         if act.target in targets:
@@ -229,13 +237,15 @@ def hand_scene(robot, q: np.ndarray, finger_forces, contacts, friction: float,
     for g in spec.geoms:
         if g.contype != 0:
             _contact_params(g, friction, s)
-    mode = add_free_object(spec, robot.mesh, robot.object_pose, friction, s, points)
+    mode = add_free_object(spec, robot.mesh, robot.object_pose, friction, s, points, tips=tip_names)
     finger_q = {name: q[qadr[name]] for name in targets}
     plan = []
-    for k, i in enumerate(FINGERS):
-        c = contacts[k] if has_normals and len(contacts) == len(FINGERS) else None
-        plan.append((f"f{i}_", f"tip{i}_geom", 0.0 if c is None else float(c.max_force), c))
-    return _finish(spec, finger_q, targets, mode, robot.mesh, s, palm="palm", plan=plan, friction=friction)
+    for k, (names, tip) in enumerate(zip(finger_joints, tip_names)):
+        c = contacts[k] if has_normals and len(contacts) == len(fingers) else None
+        plan.append((tuple(names), tip, 0.0 if c is None else float(c.max_force), c))
+    palm = robot.model.site(int(robot.ik.palm_site)).name
+    return _finish(spec, finger_q, targets, mode, robot.mesh, s, palm=palm, plan=plan, friction=friction,
+                   tips=tip_names)
 
 
 def point_finger_scene(mesh, contacts, settings: SimSettings | None = None, tip_radius: float = 0.005,
@@ -316,10 +326,13 @@ def point_finger_scene(mesh, contacts, settings: SimSettings | None = None, tip_
 
 def _plants(model: mujoco.MjModel, plan) -> tuple:
     """FingerPlant per (joint name prefix, tip geom name, F_i, Contact or None): the finger's
-    joints are named ``prefix`` + anything when the prefix ends in "_", else exactly ``prefix``."""
+    joints are named ``prefix`` + anything when the prefix ends in "_", else exactly ``prefix``;
+    a tuple of names: exactly those joints."""
     from graspsim.physics.controller import FingerPlant
 
-    def mine(name: str, prefix: str) -> bool:
+    def mine(name: str, prefix) -> bool:
+        if isinstance(prefix, tuple):
+            return name in prefix
         return name.startswith(prefix) if prefix.endswith("_") else name == prefix
 
     out = []
@@ -339,7 +352,10 @@ def _plants(model: mujoco.MjModel, plan) -> tuple:
 
 
 def _finish(spec, finger_q: dict, targets: dict, mode: str, mesh, s: SimSettings, palm: str | None,
-            plan=(), friction: float = 0.0) -> SimScene:
+            plan=(), friction: float = 0.0, tips=None) -> SimScene:
+    """Compile and wrap. ``tips``: the hand's tip geom names, whose fingers own the geoms
+    below their first joint (``plan``'s joint-name tuples); None: fingers by body name
+    (``f<digit>...``, ``finger<n>``) and tips by geom name (``tip...``)."""
     try:
         model = spec.compile()
     except Exception as exc:
@@ -353,6 +369,9 @@ def _finish(spec, finger_q: dict, targets: dict, mode: str, mesh, s: SimSettings
         ctrl[a] = targets[jname]
     obj = model.body(OBJECT).id
     owner: dict[int, int] = {}
+    tip_names = None if tips is None else set(tips)
+    roots = {} if tips is None else {int(model.jnt_bodyid[model.joint(p[0][0]).id]): k
+                                     for k, p in enumerate(plan, start=1) if isinstance(p[0], tuple) and p[0]}
     tips = []
     for g in range(model.ngeom):
         name = model.geom(g).name
@@ -360,7 +379,12 @@ def _finish(spec, finger_q: dict, targets: dict, mode: str, mesh, s: SimSettings
             continue
         num = 0
         b = int(model.geom_bodyid[g])
-        while b > 0:
+        while b > 0 and tip_names is not None:
+            if b in roots:
+                num = roots[b]
+                break
+            b = int(model.body_parentid[b])
+        while b > 0 and tip_names is None:
             bname = model.body(b).name
             if bname.startswith("f") and bname[1:2].isdigit():
                 num = int(bname[1])
@@ -370,7 +394,7 @@ def _finish(spec, finger_q: dict, targets: dict, mode: str, mesh, s: SimSettings
                 break
             b = int(model.body_parentid[b])
         owner[g] = num
-        if name.startswith("tip"):
+        if (name in tip_names) if tip_names is not None else name.startswith("tip"):
             tips.append(g)
     objg = tuple(g for g in range(model.ngeom) if model.geom_bodyid[g] == obj)
     palm_site = model.site(palm).id if palm else -1

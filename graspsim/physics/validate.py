@@ -27,7 +27,7 @@ from graspsim.physics.settings import SimSettings
 
 #: columns of every row
 COMMON_COLUMNS = (
-    "converged", "force_closure", "measure", "bound", "reference", "rho_torque", "rho_gravity", "fatal_corner",
+    "converged", "force_closure", "measure", "bound", "reference", "rho_torque", "rho_gravity", "measure_gravity", "fatal_corner",
     "F_1", "F_2", "F_3", "mass", "collision", "controller", "error", "time_s", "cpu_s",
 )
 #: columns of one controller's run (prefixed ``<controller>_`` when several run side by side)
@@ -98,7 +98,7 @@ def check_row(check: GraspCheck, forces) -> dict:
     if not check.runs:
         return row
     row.update({"bound": check.bound, "reference": check.reference, "rho_torque": check.rho_torque,
-                "rho_gravity": check.rho_gravity,
+                "rho_gravity": check.rho_gravity, "measure_gravity": check.measure_gravity,
                 "fatal_corner": check.corner, "mass": check.mass, "collision": check.collision,
                 "controller": "+".join(r.controller for r in check.runs)})
     if len(check.runs) == 1:
@@ -168,6 +168,11 @@ def validate_scenario(scenario, out, settings: SimSettings | None = None, *, edg
     s = settings or SimSettings()
     ctrls = tuple(controllers) if controllers is not None else (s.controller,)
     cols = columns(ctrls)
+    n_fingers = len(getattr(step, "fingers", ()))
+    if n_fingers > 3:  # a larger hand (docs/hands.md): its further fingers' columns go last
+        extra = range(4, n_fingers + 1)
+        pres = [""] if len(ctrls) == 1 else [f"{c}_" for c in ctrls]
+        cols += (*(f"F_{i}" for i in extra), *(f"{p}settle_f{i}" for p in pres for i in extra))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     names = scenario.sweep.names

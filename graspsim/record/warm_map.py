@@ -1,31 +1,34 @@
 """The resistibility map of consecutive sweep steps, warm-started from the step before (exact).
 
 A recording computes one map per step, on the same object, for grasps that change a little
-from step to step. :func:`graspsim.resistibility` starts each map afresh: one gauge LP per
-cone of directions sharing an optimal basis (a few hundred LPs on a 10k-face object, each a
-few dual simplex pivots in Python). Here each direction keeps the optimal basis (active row
-set) it had at the previous step:
+from step to step. :func:`graspsim.resistibility` starts each map afresh (exact LPs, each
+certifying the cone of directions its optimal basis covers, then the vectorised dual
+simplex for the small cones left). Here each direction keeps the optimal basis (active
+row set) it had at the previous step:
 
 1. every basis of the previous step is inverted once (a stack of small matrices); the
-   directions it certified then are tested on the new grasp by one product per basis: where
-   the basis is still dual feasible (duals >= 0) and primal feasible at ``d`` (all row
-   residuals ``H d <= slack``: the certificate, and the tolerance, of
-   :func:`graspsim.measure.resistibility.corner_gauges`), ``gamma(d) = T[m] . d`` exactly;
-2. the other directions solve their gauge LP *together*: a dual simplex vectorised over
-   directions (numpy), each started from its previous basis (or, where that basis is no
-   longer dual feasible, from the valid old basis with the largest lower bound
-   ``T[m] . d``, weak duality). The pivots are those of
-   :meth:`graspsim.measure.gauge.GaugeSolver.solve`'s dual simplex (most violated row in,
-   minimum dual ratio out) and end where the basis is primal feasible: an optimal basis per
-   direction, as in the plain map. A direction that does not converge in
-   :data:`MAX_PIVOTS` pivots, or meets a singular basis, goes to the single-LP solver.
+   directions it certified then are tested on the new grasp by one product per basis:
+   where the basis is still dual feasible (duals >= 0) and primal feasible at ``d`` (all
+   row residuals ``H d <= slack``: the certificate, and the tolerance, of
+   :func:`graspsim.measure.resistibility.corner_gauges`), ``gamma(d) = T[m] . d`` exactly.
+   A direction whose basis lost dual feasibility starts from the valid old basis with the
+   largest lower bound ``T[m] . d`` (weak duality; judged at its leaf box's centre);
+2. a cone whose basis changed mostly moves as a whole to one neighbouring basis: one
+   direction per old basis solves its LP (step 3's solver), and the other failed
+   directions of that old basis are tested on the basis it found, one product per basis;
+3. the directions left solve their gauge LPs together:
+   :func:`graspsim.measure.resistibility.batch_dual_simplex`, each from its start basis,
+   with the pivots of :meth:`graspsim.measure.gauge.GaugeSolver.solve`'s dual simplex
+   (most violated row in, least dual ratio out), ending on an optimal basis. A direction
+   it leaves (a singular basis, :data:`graspsim.measure.resistibility.MAX_PIVOTS` pivots)
+   gets the single-LP solver.
 
-The first map of an object (no bases yet) runs the plain loop (one LP per uncovered cone).
-So every value is certified by an optimal basis, as in the plain map; only the work per
-value drops. Grasps that are not force closure go to :func:`graspsim.resistibility`
-(Farkas certificates; cheap). A test compares both on seeded sweeps. The measure core is
-used, not changed: :class:`~graspsim.measure.gauge.GaugeSolver` and the map's own
-post-processing (the per-face and per-vertex minima of measure.md).
+The first map of an object (no bases yet) is the plain map's own computation, keeping each
+direction's basis. So every value is certified by an optimal basis, as in the plain map;
+only the work per value drops. Grasps that are not force closure go to
+:func:`graspsim.resistibility` (Farkas certificates). Tests compare both on seeded sweeps.
+The measure core is used, not changed: :class:`~graspsim.measure.gauge.GaugeSolver` and the
+map's own post-processing (the per-face and per-vertex minima of measure.md).
 """
 
 from __future__ import annotations
@@ -35,15 +38,14 @@ import time
 import numpy as np
 
 from graspsim.measure.gauge import GaugeSolver, Solved
-from graspsim.measure.quality import disturbances_t, prepare
-from graspsim.measure.resistibility import Resistibility, resistibility
+from graspsim.measure.quality import disturbances_t, prepare, wrench_tree
+from graspsim.measure.resistibility import Resistibility, _inverses, batch_dual_simplex, corner_gauges, resistibility
 from graspsim.measure.tolerances import tol
 
 #: lower bounds (bases x directions) evaluated at a time when choosing a start basis
 BLOCK = 2_000_000
-#: most pivots of the vectorised dual simplex per direction (then the single-LP solver)
-MAX_PIVOTS = 60
-LB_ALL = False
+#: more directions than this left after step 1: first one representative per old basis (step 2)
+REPS_ABOVE = 512
 
 
 class WarmMap:
@@ -54,9 +56,9 @@ class WarmMap:
         self._key: tuple | None = None         # (id(ows), rows of A, m): bases only carry over within one layout
         self._owner: np.ndarray | None = None  # (K,) the basis (row of _bases) of each direction at the last step
         self._vertex_order: tuple | None = None  # (id(ows), order, starts, vertices) for the per-vertex minima
-        self.n_lps = 0        # LPs of the single-LP solver (HiGHS or its dual simplex)
-        self.n_warm = 0       # directions certified by their previous basis (step 1)
-        self.n_batched = 0    # directions solved by the vectorised dual simplex (step 2)
+        self.n_lps = 0        # LPs of the single-LP solver (HiGHS or its dual simplex), all maps
+        self.n_warm = 0       # directions certified without a pivot (steps 1 and 2, and step 3's first test)
+        self.n_batched = 0    # directions that the vectorised dual simplex pivoted to their optimum
 
     def __call__(self, ows, contacts, edges: int = 8) -> Resistibility:
         """The exact map of ``contacts`` on ``ows`` (as :func:`graspsim.resistibility` with ``surface_tol=inf``)."""
@@ -75,39 +77,55 @@ class WarmMap:
         if key != self._key:
             self._bases, self._key, self._owner = None, key, None
         DT = disturbances_t(ows)
-        n_batched = self.n_batched
-        gamma, act = self._gauges(solver, DT)
+        gamma, act = self._gauges(solver, DT, wrench_tree(ows))
         self._bases, self._owner = _basis_ids(act, solver.C.shape[0])
         with np.errstate(divide="ignore"):
             rho = 1.0 / gamma
         rho[rho < tol.zero * model.scale] = 0.0
-        n_lps = solver.n_lps + 1 + (self.n_batched - n_batched)
-        self.n_lps += solver.n_lps + 1
+        n_lps = solver.n_lps + 1   # single LPs, as the plain map counts them
+        self.n_lps += n_lps
         return self._assemble(ows, rho, fc, time.perf_counter() - t0, n_lps)
 
     # ------------------------------------------------------------------ gauges
-    def _gauges(self, solver: GaugeSolver, DT: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _gauges(self, solver: GaugeSolver, DT: np.ndarray, tree) -> tuple[np.ndarray, np.ndarray]:
         """``gamma`` (K,) and the optimal basis of each direction (K, m + 1) (-1 rows: none kept)."""
         K = DT.shape[1]
         m = solver.m
         M = np.hstack([solver.C, -solver.b[:, None]])
-        if self._bases is None or self._owner is None or len(self._owner) != K:
-            return self._cold(solver, DT, M)
+        if self._bases is None or self._owner is None or len(self._owner) != K or len(self._bases) == 0:
+            return self._cold(solver, DT, M, tree)
         slack = tol.certify * max(1.0, solver.model.scale)
         gamma = np.full(K, np.nan)
         act = np.full((K, m + 1), -1, dtype=np.int64)
         bases = self._bases
         Binv, ok = _inverses(M[bases])
         ok &= (-Binv[:, m, :]).min(axis=1) >= -1e-9            # duals >= 0: optimal wherever primal feasible
+        valid = np.flatnonzero(ok)
+        if valid.size == 0:
+            return self._cold(solver, DT, M, tree)
         T = -Binv @ solver.AGp[bases]                           # basic solution z(d) = T d, (nb, m + 1, dw)
-        H = M[None] @ T + solver.AGp[None]                      # row residuals H d, feasible where <= slack
-        start = np.where(self._owner >= 0, self._owner, -1)
-        start[start >= 0] = np.where(ok[start[start >= 0]], start[start >= 0], -1)
-        # 1. each direction on the basis it had at the previous step
+        start = self._owner.copy()
+        lost = start < 0
+        lost[~lost] = ~ok[start[~lost]]
+        if lost.any():
+            # no (dual-feasible) basis kept: the valid old basis with the largest lower bound
+            # T[m] . d (weak duality), judged at the centre of the direction's leaf box
+            if tree is not None:
+                leaves = np.unique(tree.leaf_of[lost])
+                best = valid[np.argmax(T[valid, m, :] @ tree.centers_t[:, leaves], axis=0)]
+                pick = np.empty(len(tree.starts) - 1, dtype=np.int64)
+                pick[leaves] = best
+                start[lost] = pick[tree.leaf_of[lost]]
+            else:
+                ks = np.flatnonzero(lost)
+                F = T[valid, m, :]
+                step = max(1, BLOCK // len(valid))
+                start[ks] = np.concatenate([valid[np.argmax(F @ DT[:, ks[a:a + step]], axis=0)]
+                                            for a in range(0, ks.size, step)])
+        # 1. each direction on its (start) basis: one product per basis over its directions
         done = np.zeros(K, dtype=bool)
+        H = M[None] @ T + solver.AGp[None]                      # (nb, R, dw) row residuals, feasible where <= slack
         for b, ks, Dg in _groups(start, np.arange(K), DT):
-            if b < 0:
-                continue
             good = (H[b] @ Dg).max(axis=0) <= slack
             if good.any():
                 kg = ks[good]
@@ -115,37 +133,60 @@ class WarmMap:
                 act[kg] = bases[b]
                 done[kg] = True
         todo = np.flatnonzero(~done)
-        self.n_warm += K - todo.size
-        if todo.size == 0:
-            return gamma, act
-        # 2. the rest by the vectorised dual simplex, from the old basis or the best lower bound
-        st = start[todo]
-        need = np.flatnonzero(st < 0) if not LB_ALL else np.arange(todo.size)
-        valid = np.flatnonzero(ok)
-        if need.size and valid.size:
-            Dn = DT[:, todo[need]]
-            F = T[valid, m, :]
-            step = max(1, BLOCK // len(valid))
-            st[need] = np.concatenate([valid[np.argmax(F @ Dn[:, a:a + step], axis=0)]
-                                       for a in range(0, need.size, step)])
-        if (st < 0).any():   # no valid old basis at all: start afresh
-            return self._cold(solver, DT, M)
-        h = -(DT[:, todo].T @ solver.AGp.T)                     # (n, R) right-hand sides of the gauge LPs
-        a, z, conv = batch_dual_simplex(M, h, bases[st])
-        self.n_batched += int(conv.sum())
-        gamma[todo[conv]] = z[conv, m]
-        act[todo[conv]] = a[conv]
-        for k in todo[~conv]:                                   # rare: the single-LP solver
-            sol = solver.solve(DT[:, k], strict=True)
-            gamma[k] = sol.gamma
-            if isinstance(sol, Solved) and not sol.cols.any():
-                act[k] = np.flatnonzero(sol.rows)
+        if todo.size > REPS_ABOVE:
+            # 2. a cone whose basis changed moves as a whole, mostly to one neighbouring basis:
+            #    one representative per old basis finds it (vectorised dual simplex below), then
+            #    the other directions of that basis are tested on it at once
+            st = start[todo]
+            order = np.argsort(st, kind="stable")
+            first = order[np.flatnonzero(np.r_[True, st[order][1:] != st[order][:-1]])]
+            reps = todo[first]
+            h = -(DT[:, reps].T @ solver.AGp.T)
+            a, _, conv, _ = batch_dual_simplex(M, h, bases[start[reps]], Binv[start[reps]])
+            if conv.any():
+                nb_new, which = _basis_ids(a[conv], M.shape[0])
+                Bn, okn = _inverses(M[nb_new])
+                Tn = -Bn @ solver.AGp[nb_new]
+                Hn = M[None] @ Tn + solver.AGp[None]
+                cand = np.full(len(bases), -1, dtype=np.int64)
+                cand[start[reps[conv]]] = np.where(okn[which], which, -1)
+                c = cand[st]
+                for b, ks, Dg in _groups(c, todo, DT[:, todo]):
+                    if b < 0:
+                        continue
+                    good = (Hn[b] @ Dg).max(axis=0) <= slack
+                    if good.any():
+                        kg = ks[good]
+                        gamma[kg] = Tn[b, m] @ Dg[:, good]
+                        act[kg] = nb_new[b]
+                        done[kg] = True
+                todo = np.flatnonzero(~done)
+        if todo.size:
+            # 3. the rest by the vectorised dual simplex from that basis (its first test is the
+            #    per-direction certificate; then pivots)
+            h = -(DT[:, todo].T @ solver.AGp.T)                 # (n, R) right-hand sides of the gauge LPs
+            st = start[todo]
+            a, z, conv, piv = batch_dual_simplex(M, h, bases[st], Binv[st])
+            self.n_warm += int((conv & (piv == 0)).sum())
+            self.n_batched += int((conv & (piv > 0)).sum())
+            gamma[todo[conv]] = z[conv, m]
+            act[todo[conv]] = a[conv]
+            for k in todo[~conv]:                               # rare: the single-LP solver
+                sol = solver.solve(DT[:, k], strict=True)
+                gamma[k] = sol.gamma
+                if isinstance(sol, Solved) and not sol.cols.any():
+                    act[k] = np.flatnonzero(sol.rows)
+        self.n_warm += int(done.sum())
         return gamma, act
 
-    def _cold(self, solver: GaugeSolver, DT: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The plain loop of :func:`graspsim.measure.resistibility.corner_gauges`, keeping each direction's basis."""
+    def _cold(self, solver: GaugeSolver, DT: np.ndarray, M: np.ndarray, tree) -> tuple[np.ndarray, np.ndarray]:
+        """The plain map's :func:`graspsim.measure.resistibility.corner_gauges`, keeping each direction's basis
+        (without a box hierarchy, for small objects: its plain loop, here)."""
         K = DT.shape[1]
         m = solver.m
+        if tree is not None:
+            act = np.full((K, m + 1), -1, dtype=np.int64)
+            return corner_gauges(solver, DT, True, tree, bases=act), act
         slack = tol.certify * max(1.0, solver.model.scale)
         gamma = np.full(K, np.nan)
         act = np.full((K, m + 1), -1, dtype=np.int64)
@@ -198,59 +239,6 @@ class WarmMap:
         return Resistibility(rho, face, vertex, float(rho[k]), k, fc, seconds, n_lps)
 
 
-def batch_dual_simplex(M: np.ndarray, h: np.ndarray, start: np.ndarray, max_pivots: int = MAX_PIVOTS):
-    """``min t  s.t.  M z <= h_k`` for many right-hand sides at once, by the dual simplex.
-
-    M : (R, m + 1) rows in ``z = (y', t)``; h : (n, R) one right-hand side per row;
-    start : (n, m + 1) active rows of a dual-feasible basis per right-hand side. The costs
-    do not depend on ``h``, so a basis whose duals are >= 0 stays dual feasible; each
-    pivot brings in the most violated row and takes out the active row of least dual
-    ratio, as :meth:`GaugeSolver._dual_simplex` does for one ``h``. Returns (active rows
-    (n, m + 1) sorted, z (n, m + 1), converged (n,) bool): converged where the basis ended
-    primal feasible (an optimal basis, ``gamma = z[:, m]``); not where a basis was singular
-    or not dual feasible, the LP had no solution, or ``max_pivots`` ran out.
-    """
-    n, m1 = start.shape
-    m = m1 - 1
-    act = np.sort(np.asarray(start, dtype=np.int64), axis=1)
-    z = np.zeros((n, m1))
-    conv = np.zeros(n, dtype=bool)
-    eps = 1e-12 * np.maximum(1.0, np.abs(h).max(axis=1)) if n else np.zeros(0)
-    live = np.arange(n)
-    for it in range(max_pivots + 1):
-        if live.size == 0:
-            break
-        a = act[live]
-        ub, inv = _basis_ids(a, M.shape[0])
-        Bi, good = _inverses(M[ub])
-        good &= (-Bi[:, m, :]).min(axis=1) >= -1e-9
-        Binv = Bi[inv]                                           # (n, m1, m1)
-        hl = h[live]
-        zl = np.einsum("nij,nj->ni", Binv, np.take_along_axis(hl, a, axis=1))
-        r = zl @ M.T - hl                                        # row residuals, feasible where <= eps
-        q = np.argmax(r, axis=1)
-        ok = good[inv]
-        fin = ok & (r[np.arange(live.size), q] <= eps[live])
-        z[live[fin]] = zl[fin]
-        conv[live[fin]] = True
-        go = np.flatnonzero(ok & ~fin)
-        if it == max_pivots or go.size == 0:
-            break
-        Bg = Binv[go]
-        w = np.einsum("nj,nji->ni", M[q[go]], Bg)               # the entering row in the basis
-        pos = w > 1e-12 * np.abs(w).max(axis=1, keepdims=True)
-        has = pos.any(axis=1)                                    # none: no solution (Farkas), leave it
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(pos, -Bg[:, m, :] / w, np.inf)
-        out = np.argmin(ratio, axis=1)
-        go, out = go[has], out[has]
-        a2 = a[go]
-        a2[np.arange(go.size), out] = q[go]
-        act[live[go]] = np.sort(a2, axis=1)
-        live = live[go]
-    return act, z, conv
-
-
 def _basis_ids(act: np.ndarray, n_rows: int) -> tuple[np.ndarray, np.ndarray]:
     """(distinct bases (u, m + 1), index of each row's basis (n,)); rows with -1 get index -1."""
     n, m1 = act.shape
@@ -277,19 +265,3 @@ def _groups(label: np.ndarray, index: np.ndarray, D: np.ndarray):
     for a, b in zip(cuts[:-1], cuts[1:]):
         if b > a:
             yield int(lab[a]), idx[a:b], Ds[:, a:b]
-
-
-def _inverses(Ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Inverses of a stack of square matrices; singular ones flagged False (and left as zeros)."""
-    try:
-        return np.linalg.inv(Ms), np.ones(len(Ms), dtype=bool)
-    except np.linalg.LinAlgError:
-        out = np.zeros_like(Ms)
-        ok = np.zeros(len(Ms), dtype=bool)
-        for i, A in enumerate(Ms):
-            try:
-                out[i] = np.linalg.inv(A)
-                ok[i] = True
-            except np.linalg.LinAlgError:
-                pass
-        return out, ok

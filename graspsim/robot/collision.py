@@ -27,7 +27,7 @@ class Penetration:
     """Worst overlap between robot and object.
 
     depth : float [m] >= 0, the deepest overlap over all robot geoms (0 = none).
-    per_finger : (3,) float [m] >= 0, the deepest overlap of each finger's geoms.
+    per_finger : (n,) float [m] >= 0, the deepest overlap of each finger's geoms.
     palm_arm : float [m] >= 0, the deepest overlap of any other robot geom (palm, arm).
     geom : name of the deepest-penetrating robot geom, "" when none.
     """
@@ -56,7 +56,8 @@ def penetration(
     tips: dict[int, int] = {}
     if tip_gaps is not None:
         for k, (f, gap) in enumerate(zip(fingers, tip_gaps)):
-            tip = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"tip{f.number}_geom")
+            tip = f.tip_geom if f.tip_geom >= 0 else mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM,
+                                                                       f"tip{f.number}_geom")
             tips[tip] = k
             depth = max(0.0, -float(gap))
             per_finger[k] = max(per_finger[k], depth)

@@ -30,8 +30,8 @@ STALL_FRACTION = 0.01
 class IKResult:
     """Outcome of one IK solve.
 
-    q : (nq,) float [rad], all joints (arm a1..a7, then fingers). residuals : (3,) float
-    [m], distance of each tip site from its target (fingers 1, 2, 3). palm_error :
+    q : (nq,) float [rad], all joints (arm a1..a7, then fingers). residuals : (n,) float
+    [m], distance of each tip site from its target (fingers 1 .. n). palm_error :
     (position [m], angle [rad]) of the palm from its target, (0, 0) when none was given.
     iterations : number of QP steps. converged : every residual (and the palm's) below
     tolerance. unreachable : finger numbers whose residual stayed above ``tol``.
@@ -72,6 +72,8 @@ class HandIK:
         posture_cost: float = 1e-3,
         palm_position_cost: float = 10.0,
         palm_orientation_cost: float = 1.0,
+        palm_site: str = "palm",
+        home: str = "home",
     ) -> None:
         self.model = model
         self.fingers = fingers
@@ -79,18 +81,18 @@ class HandIK:
         self.max_iters = int(max_iters)
         self.damping = float(damping)
         self.configuration = mink.Configuration(model)
-        key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
+        key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, home)
         self.q_home = model.key_qpos[key].copy() if key >= 0 else model.qpos0.copy()
         self.tip_tasks = [
-            mink.FrameTask(f"tip{f.number}", "site", position_cost=1.0, orientation_cost=0.0)
+            mink.FrameTask(f.site_name or f"tip{f.number}", "site", position_cost=1.0, orientation_cost=0.0)
             for f in fingers
         ]
-        self.palm_task = mink.FrameTask(
-            "palm", "site", position_cost=palm_position_cost, orientation_cost=palm_orientation_cost
-        )
-        self.palm_site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "palm")
+        self.palm_site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, palm_site)
         if self.palm_site < 0:
-            raise RobotError("the robot model has no site named 'palm'")
+            raise RobotError(f"the robot model has no site named {palm_site!r}")
+        self.palm_task = mink.FrameTask(
+            palm_site, "site", position_cost=palm_position_cost, orientation_cost=palm_orientation_cost
+        )
         self.posture = mink.PostureTask(model, cost=posture_cost)
         self.posture.set_target(self.q_home)
         self.limits = [mink.ConfigurationLimit(model)]
@@ -100,7 +102,7 @@ class HandIK:
     def solve(self, tip_targets: np.ndarray, palm_pose=None, q0=None, strict: bool = False) -> IKResult:
         """Joint angles putting each tip site at its target.
 
-        tip_targets : (3, 3) float [m, world], row i-1 = target of site ``tip{i}``.
+        tip_targets : (n, 3) float [m, world], row i-1 = target of finger i's tip site.
         palm_pose : None or ``(R (3, 3), t (3,))`` world pose of site ``palm``.
         q0 : (nq,) float start (warm start), default the ``home`` keyframe; clipped
         into the joint ranges. strict : raise :class:`UnreachableError` instead of

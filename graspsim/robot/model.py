@@ -16,6 +16,8 @@ from graspsim.errors import GraspsimError, RobotError
 from graspsim.robot.pose import as_pose, matrix_to_quat
 
 MODEL_NAME = "arm_hand.xml"
+#: the repository hand's finger numbers and joint suffixes (``f{i}_{joint}``); any other hand
+#: is read from its model with :func:`read_fingers` (graspsim.robot.hand)
 FINGERS = (1, 2, 3)
 FINGER_JOINTS = ("spread", "prox", "dist")
 ARM_JOINTS = tuple(f"a{k}" for k in range(1, 8))
@@ -111,10 +113,13 @@ def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
 class Finger:
     """Indices and limits of one finger, read from the model.
 
-    number : 1, 2 or 3. site : id of site ``tip{number}``. joints : 3 joint ids
-    (spread, prox, dist). qpos : (3,) int qpos addresses. dofs : (3,) int dof
-    addresses. torque_low, torque_high : (3,) float [N m], the actuators'
-    forcerange times gear (torque_low <= 0 <= torque_high). tip_radius : [m].
+    number : 1-based finger number (the order of the hand's fingers). site : id of its
+    tip site. joints : its k joint ids (for the repository hand: spread, prox, dist).
+    qpos : (k,) int qpos addresses. dofs : (k,) int dof addresses. torque_low,
+    torque_high : (k,) float [N m], the actuators' forcerange times gear
+    (torque_low <= 0 <= torque_high). tip_radius : [m]. geoms : ids of the geoms of
+    the finger (the subtree of its first joint's body). site_name, tip_geom,
+    joint_names : the tip site's name, the tip sphere's geom id, the joints' names.
     """
 
     number: int
@@ -126,23 +131,93 @@ class Finger:
     torque_high: np.ndarray
     tip_radius: float
     geoms: tuple[int, ...]
+    site_name: str = ""
+    tip_geom: int = -1
+    joint_names: tuple[str, ...] = ()
 
 
-def read_fingers(model: mujoco.MjModel) -> tuple[Finger, ...]:
-    """The three fingers of ``model`` (see the naming conventions in docs/robot.md)."""
-    return tuple(_read_finger(model, i) for i in FINGERS)
+def read_fingers(model: mujoco.MjModel, hand=None) -> tuple[Finger, ...]:
+    """The fingers of ``model`` as ``hand`` (a :class:`graspsim.robot.hand.HandSpec`;
+    None: the conventions of docs/robot.md, sites ``tip1``, ``tip2``, ... below site
+    ``palm``) names them; see graspsim.robot.hand for what is found when not named."""
+    from graspsim.robot.hand import DEFAULT_HAND, FingerSpec
+
+    hand = DEFAULT_HAND if hand is None else hand
+    palm = _id(model, mujoco.mjtObj.mjOBJ_SITE, hand.palm_site)
+    specs = hand.fingers
+    if specs is None:
+        specs, i = [], 1
+        while mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"tip{i}") >= 0:
+            specs.append(FingerSpec(f"tip{i}"))
+            i += 1
+        if not specs:
+            raise RobotError("the robot model has no site named 'tip1': name the fingertip sites tip1, tip2, ... "
+                             "or list them in the hand's fingers")
+    fingers = tuple(_read_finger(model, k, f, int(model.site_bodyid[palm])) for k, f in enumerate(specs, start=1))
+    seen: dict[int, int] = {}
+    for f in fingers:
+        for j in f.joints:
+            if j in seen:
+                raise RobotError(f"joint {model.joint(j).name} belongs to fingers {seen[j]} and {f.number}; "
+                                 "each finger needs its own joints")
+            seen[j] = f.number
+    return fingers
 
 
-def _read_finger(model: mujoco.MjModel, i: int) -> Finger:
-    site = _id(model, mujoco.mjtObj.mjOBJ_SITE, f"tip{i}")
-    joints = tuple(_id(model, mujoco.mjtObj.mjOBJ_JOINT, f"f{i}_{j}") for j in FINGER_JOINTS)
-    low, high = np.zeros(3), np.zeros(3)
-    for k, jid in enumerate(joints):
-        low[k], high[k] = _torque_limits(model, jid)
-    tip = _id(model, mujoco.mjtObj.mjOBJ_GEOM, f"tip{i}_geom")
+def _chain_joints(model: mujoco.MjModel, palm_body: int, tip_body: int, site: str) -> tuple[int, ...]:
+    """Hinge and slide joints on the body chain from below ``palm_body`` to ``tip_body``, root first."""
+    chain, b = [], tip_body
+    while b != palm_body:
+        if b <= 0:
+            raise RobotError(f"tip site {site!r} is not below the palm site's body in the kinematic tree; "
+                             "name the finger's joints in the hand file")
+        chain.append(b)
+        b = int(model.body_parentid[b])
+    movable = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+    joints = []
+    for body in reversed(chain):
+        adr, num = int(model.body_jntadr[body]), int(model.body_jntnum[body])
+        for j in range(adr, adr + num):
+            if int(model.jnt_type[j]) not in movable:
+                raise RobotError(f"finger of tip site {site!r} has a free or ball "
+                                 f"joint {model.joint(j).name!r}; accepted: hinge and slide joints")
+            joints.append(j)
+    if not joints:
+        raise RobotError(f"no joint between the palm and tip site {site!r}: the finger cannot move")
+    return tuple(joints)
+
+
+def _tip_geom(model: mujoco.MjModel, site: int, name: str, given: str | None) -> int:
+    if given is not None:
+        return _id(model, mujoco.mjtObj.mjOBJ_GEOM, given)
+    g = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{name}_geom")
+    if g >= 0:
+        return int(g)
+    body = model.site_bodyid[site]
+    for g in range(model.ngeom):
+        if (model.geom_bodyid[g] == body and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE
+                and np.allclose(model.geom_pos[g], model.site_pos[site], atol=1e-9)):
+            return g
+    raise RobotError(f"no tip sphere for site {name!r}: name it {name}_geom, centre a sphere geom of the site's "
+                     "body on the site, or give the finger's geom in the hand file")
+
+
+def _read_finger(model: mujoco.MjModel, i: int, spec, palm_body: int) -> Finger:
+    site = _id(model, mujoco.mjtObj.mjOBJ_SITE, spec.site)
+    if spec.joints is not None:
+        joints = tuple(_id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in spec.joints)
+    else:
+        joints = _chain_joints(model, palm_body, int(model.site_bodyid[site]), spec.site)
+    k = len(joints)
+    low, high = np.zeros(k), np.zeros(k)
+    for n, jid in enumerate(joints):
+        low[n], high[n] = _torque_limits(model, jid)
+    tip = _tip_geom(model, site, spec.site, spec.geom)
     if model.geom_type[tip] != mujoco.mjtGeom.mjGEOM_SPHERE:
-        raise RobotError(f"geom tip{i}_geom must be a sphere (the rounded fingertip)")
+        raise RobotError(f"geom {model.geom(tip).name} must be a sphere (the rounded fingertip)")
     bodies = _subtree(model, model.jnt_bodyid[joints[0]])
+    if model.geom_bodyid[tip] not in bodies:
+        raise RobotError(f"tip geom {model.geom(tip).name} is not moved by the joints of finger {i}")
     geoms = tuple(g for g in range(model.ngeom) if model.geom_bodyid[g] in bodies)
     return Finger(
         number=i,
@@ -154,6 +229,9 @@ def _read_finger(model: mujoco.MjModel, i: int) -> Finger:
         torque_high=high,
         tip_radius=float(model.geom_size[tip, 0]),
         geoms=geoms,
+        site_name=spec.site,
+        tip_geom=int(tip),
+        joint_names=tuple(model.joint(j).name for j in joints),
     )
 
 

@@ -31,8 +31,8 @@ from graspsim.robot.touch import Touch, fit_touch, index as surface_index, touch
 class StepResult:
     """Everything one pipeline step found.
 
-    q : (nq,) float [rad] joint angles. residuals : (3,) float [m] tip-site errors.
-    forces : (3,) float [N] F_i per finger (0 for a singular finger). finger_forces :
+    q : (nq,) float [rad] joint angles. residuals : (n,) float [m] tip-site errors.
+    forces : (n,) float [N] F_i per finger (0 for a singular finger). finger_forces :
     the per-finger :class:`FingerForce` evidence. contacts : tuple of
     ``graspsim.Contact`` (object frame), singular fingers left out. quality :
     ``graspsim.Quality`` or None (measure skipped). penetration : worst overlap
@@ -86,15 +86,23 @@ class Robot:
 
     Build with :meth:`load`; add an object with :meth:`with_object` (returns a new
     Robot); evaluate a grasp with :meth:`step`. ``ik_options`` go to :class:`HandIK`.
+    ``hand`` (:class:`graspsim.robot.hand.HandSpec`, None = the repository hand's
+    conventions) names the palm site, the fingertips and the finger joints: the hand has
+    ``len(robot.fingers)`` fingers, each with its own number of joints.
     """
 
-    def __init__(self, path: Path | None, spec: mujoco.MjSpec, mesh=None, pose=None, **ik_options) -> None:
+    def __init__(self, path: Path | None, spec: mujoco.MjSpec, mesh=None, pose=None, hand=None,
+                 **ik_options) -> None:
+        from graspsim.robot.hand import DEFAULT_HAND
+
         self.path = path
         self.spec = spec
+        self.hand = DEFAULT_HAND if hand is None else hand
         self.model = compile_spec(spec)
         self.data = mujoco.MjData(self.model)
-        self.fingers = read_fingers(self.model)
-        self.ik = HandIK(self.model, self.fingers, **ik_options)
+        self.fingers = read_fingers(self.model, self.hand)
+        self.ik = HandIK(self.model, self.fingers, palm_site=self.hand.palm_site, home=self.hand.home,
+                         **ik_options)
         self.mesh = mesh
         self.object_pose = pose if pose is not None else (np.eye(3), np.zeros(3))
         self._ik_options = ik_options
@@ -108,9 +116,22 @@ class Robot:
         )
 
     @classmethod
-    def load(cls, path: str | Path | None = None, **ik_options) -> "Robot":
-        """Load ``path`` (default ``models/arm_hand.xml``, see graspsim.robot.model)."""
-        return cls(None if path is None else Path(path), load_spec(path), **ik_options)
+    def load(cls, path: str | Path | None = None, hand=None, **ik_options) -> "Robot":
+        """Load ``path`` (default: ``hand.model``, else ``models/arm_hand.xml``, see
+        graspsim.robot.model). ``hand``: a :class:`graspsim.robot.hand.HandSpec`, or a path
+        to a hand file (graspsim.robot.hand.read_hand_file)."""
+        if hand is not None and not hasattr(hand, "palm_site"):
+            from graspsim.robot.hand import read_hand_file
+
+            hand = read_hand_file(hand)
+        if path is None and hand is not None:
+            path = hand.model
+        return cls(None if path is None else Path(path), load_spec(path), hand=hand, **ik_options)
+
+    @property
+    def palm_site(self) -> int:
+        """Site id of the palm frame (``hand.palm_site``)."""
+        return int(self.ik.palm_site)
 
     @property
     def q_home(self) -> np.ndarray:
@@ -128,7 +149,7 @@ class Robot:
         R, t = (np.eye(3), DEFAULT_OBJECT_POSITION.copy()) if pose is None else as_pose(pose, "object pose")
         spec = load_spec(self.path)
         add_object(spec, tm, (t, R))
-        return Robot(self.path, spec, mesh=tm, pose=(R, t), **self._ik_options)
+        return Robot(self.path, spec, mesh=tm, pose=(R, t), hand=self.hand, **self._ik_options)
 
     @property
     def ows(self):
@@ -155,7 +176,7 @@ class Robot:
     ) -> StepResult:
         """Evaluate one grasp.
 
-        targets : 3 contacts (fingers 1, 2, 3), each a ``(point (3,), outward normal (3,))``
+        targets : one contact per finger (fingers 1 .. n), each a ``(point (3,), outward normal (3,))``
             pair or an object with ``.point`` / ``.normal``, object frame [m].
         palm_pose : None or a world pose of site ``palm`` (see graspsim.robot.pose).
         q0 : (nq,) warm start (e.g. the previous step's ``q``); default the home pose.

@@ -35,6 +35,9 @@ class RobotSpec:
     warm_start_chain : steps per warm-start chain: the sweep is cut into chains of this many consecutive
         steps, each starting cold from the home pose (docs/sweeps.md, "Reproducible sweeps").
     inscribed_ball : compute the eq. 5 baseline per step; None = only when [plot] y names it.
+    hand : a graspsim.robot.hand.HandSpec (palm site, fingertips, finger joints) from ``hand = "file"``
+        and / or the keys ``palm_site``, ``fingers``, ``home``; None = the repository hand's conventions.
+        ``model`` wins over the hand's model.
     """
 
     model: Path | None = None
@@ -44,6 +47,7 @@ class RobotSpec:
     warm_start: bool = True
     inscribed_ball: bool | None = None
     warm_start_chain: int = 256
+    hand: object | None = None
 
 
 @dataclass(frozen=True)
@@ -99,29 +103,29 @@ class GraspSpec:
     params: dict = field(default_factory=dict)
     drive: tuple[DriveSpec, ...] = ()
 
-    def params_at(self, values) -> dict:
-        """The grasp-type keyword parameters for sweep parameter values ``values``."""
+    def params_at(self, values, fingers: int = 3) -> dict:
+        """The grasp-type keyword parameters for sweep parameter values ``values`` and a hand of
+        ``fingers`` fingers (the defaults of a driven parameter are those for that many fingers)."""
         out = {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.params.items()}
         for d in self.drive:
-            base = out.get(d.param, grasp_parameters(self.type)[d.param])
+            base = out.get(d.param, grasp_parameters(self.type, fingers)[d.param])
             delta = d.scale * float(values[d.parameter])
             if d.finger is None:
                 out[d.param] = (np.asarray(base, dtype=float) + delta).tolist() if np.ndim(base) else base + delta
             else:
-                arr = np.broadcast_to(np.asarray(base, dtype=float), (3,)).copy() if np.ndim(base) == 0 \
+                arr = np.broadcast_to(np.asarray(base, dtype=float), (fingers,)).copy() if np.ndim(base) == 0 \
                     else np.asarray(base, dtype=float).copy()
                 arr[d.finger - 1] += delta
                 out[d.param] = arr.tolist()
         return out
 
 
-def grasp_parameters(grasp: str) -> dict:
-    """Keyword parameters of a registered grasp type with their defaults."""
-    from graspsim.taxonomy import _REGISTRY
+def grasp_parameters(grasp: str, fingers: int = 3) -> dict:
+    """Keyword parameters of a registered grasp type with their defaults for a hand of ``fingers``
+    fingers (``fingers`` itself is not a parameter: the hand sets it; graspsim.taxonomy.grasp_defaults)."""
+    from graspsim.taxonomy import grasp_defaults
 
-    sig = inspect.signature(_REGISTRY[grasp])
-    return {n: p.default for n, p in sig.parameters.items()
-            if p.kind is inspect.Parameter.KEYWORD_ONLY}
+    return grasp_defaults(grasp, fingers)
 
 
 def frame_from_axes(approach, up) -> np.ndarray:
@@ -155,7 +159,7 @@ def read_robot(table: dict, source: str, base_dir: Path) -> RobotSpec:
     """Validate ``[robot]``: model, object_position, object_quat, ik, warm_start, inscribed_ball."""
     t = Table(table, source, "[robot]",
               ("model", "object_position", "object_quat", "ik", "warm_start", "inscribed_ball",
-               "warm_start_chain"))
+               "warm_start_chain", *HAND_KEYS))
     model = None
     if t.has("model"):
         model = (base_dir / t.string("model")).resolve()
@@ -172,7 +176,35 @@ def read_robot(table: dict, source: str, base_dir: Path) -> RobotSpec:
     return RobotSpec(model=model, object_position=t.vector("object_position", None, sizes=(3,)),
                      object_quat=_unit_quat(t, "object_quat"), ik=ik,
                      warm_start=t.boolean("warm_start", True), inscribed_ball=ball,
-                     warm_start_chain=t.integer("warm_start_chain", 256, minimum=1))
+                     warm_start_chain=t.integer("warm_start_chain", 256, minimum=1), hand=_read_hand(t, base_dir))
+
+
+#: keys of [robot] that describe the hand (docs/hands.md)
+HAND_KEYS = ("hand", "palm_site", "fingers", "home")
+
+
+def _read_hand(t: Table, base_dir: Path):
+    """The HandSpec of ``[robot] hand = "file"`` and / or palm_site, fingers, home; None when none is given."""
+    if not any(t.has(k) for k in HAND_KEYS):
+        return None
+    from dataclasses import replace
+
+    from graspsim.errors import GraspsimError
+    from graspsim.robot.hand import HandSpec, hand_from_table, read_hand_file
+
+    key = "hand"
+    try:
+        hand = HandSpec()
+        if t.has("hand"):
+            hand = read_hand_file(base_dir / t.string("hand"))
+        inline = {k: t.data[k] for k in ("palm_site", "fingers", "home") if t.has(k)}
+        if inline:
+            key = next(iter(inline))
+            given = hand_from_table(inline, f"{t.where}", base_dir)
+            hand = replace(hand, **{k: getattr(given, k) for k in inline}, source=hand.source or given.source)
+    except GraspsimError as exc:
+        t.fail(str(exc).removeprefix(f"{t.where}: "), key)
+    return hand
 
 
 def read_palm(table: dict, source: str, base_dir: Path) -> PalmSpec:
@@ -224,8 +256,13 @@ def read_grasp(table: dict, source: str, base_dir: Path) -> GraspSpec:
         d = Table(block, source, f"[[grasp.drive]] #{i}", ("parameter", "param", "finger", "scale"))
         name = d.string("param", choices=tuple(accepted))
         finger = d.integer("finger", None, minimum=1)
-        if finger is not None and finger > 3:
-            d.fail(f"must be 1, 2 or 3, got {finger}", "finger")
+        given = params.get(name)
+        count = len(given) if isinstance(given, (list, tuple)) else 3
+        if finger is not None and finger > max(3, count):
+            hint = "" if count > 3 else (f"; to drive finger {finger} of a larger hand give [grasp.params] {name} "
+                                         "with one entry per finger")
+            d.fail(f"must be 1, 2 or 3, got {finger}{hint}" if count <= 3 else f"must be 1 .. {count}, got {finger}",
+                   "finger")
         drives.append(DriveSpec(d.string("parameter"), name, finger, d.number("scale", 1.0)))
     return GraspSpec(type=grasp, params=params, drive=tuple(drives))
 

@@ -1,8 +1,10 @@
 """The robot step: contact targets -> IK -> fingertip Jacobians -> F_i (eq. 10) -> a-GWS -> measure M.
 
 Chosen for scenarios with a ``[robot]``, ``[palm]`` or ``[grasp]`` section on a
-mesh object (docs/robot.md, "Scenarios"). Targets come from exactly three
-``[[contacts]]`` (fingers 1, 2, 3; snapped onto the surface, normals from it)
+mesh object (docs/robot.md, "Scenarios"). The hand is data (``[robot] model`` /
+``hand``, docs/hands.md): n fingers, the columns ``residual_i``, ``F_i``, ``c{i}_*``
+for i = 1 .. n. Targets come from exactly n
+``[[contacts]]`` (fingers 1 .. n; snapped onto the surface, normals from it)
 or from the ``[grasp]`` taxonomy sampler placed at the ``[palm]`` pose. Each
 step warm-starts the IK from the last converged step of its warm-start chain
 (``[robot] warm_start_chain`` steps, graspsim/sweep/chains.py). A step the hand cannot
@@ -29,17 +31,18 @@ from graspsim.sweep.measure_step import build_ows
 from graspsim.sweep.step import Value, register_step
 
 AXES = "xyz"
+#: the repository hand's finger numbers (a step's own are ``RobotStep.fingers``)
 FINGERS = (1, 2, 3)
 
 
-def _columns(joints: tuple[str, ...], ball: bool) -> tuple[str, ...]:
+def _columns(joints: tuple[str, ...], ball: bool, fingers: tuple[int, ...] = FINGERS) -> tuple[str, ...]:
     return (
         "converged", "error", "iterations",
-        *(f"residual_{i}" for i in FINGERS), "palm_error", "palm_angle_error",
-        *(f"F_{i}" for i in FINGERS), "singular",
+        *(f"residual_{i}" for i in fingers), "palm_error", "palm_angle_error",
+        *(f"F_{i}" for i in fingers), "singular",
         "measure", "force_closure", *(("inscribed_ball",) if ball else ()), "fatal_face",
         *(f"fatal_{a}" for a in AXES), *(f"fatal_f{a}" for a in AXES), "helping_total", "rho_min",
-        *(f"c{i}_{a}" for i in FINGERS for a in AXES), "touch_ok", "touch_error", "touch_angle", "touch_fingers",
+        *(f"c{i}_{a}" for i in fingers for a in AXES), "touch_ok", "touch_error", "touch_angle", "touch_fingers",
         *(f"palm_{a}" for a in AXES),
         "penetration", "penetration_geom", *(f"q_{j}" for j in joints),
         "ik_ms", "measure_ms", "time_ms",
@@ -59,27 +62,32 @@ class RobotStep:
         self.palm: PalmSpec | None = scenario.palm
         self.grasp: GraspSpec | None = scenario.grasp
         self._check(scenario)
-        self.ows = build_ows(scenario)
         spec = self.robot_spec
+        robot = Robot.load(spec.model, hand=getattr(spec, "hand", None), **spec.ik)
+        #: this hand's finger numbers 1 .. n
+        self.fingers = tuple(range(1, len(robot.fingers) + 1))
+        self._check_fingers(scenario)
+        fingers = self.fingers
+        self.ows = build_ows(scenario)
         t_obj = np.array(spec.object_position if spec.object_position is not None else DEFAULT_OBJECT_POSITION)
         R_obj = quat_matrix(spec.object_quat) if spec.object_quat is not None else np.eye(3)
         self.object_pose = (R_obj, t_obj)
-        self.scene = Robot.load(spec.model, **spec.ik).with_object(self.ows.mesh, (t_obj, R_obj))
+        self.scene = robot.with_object(self.ows.mesh, (t_obj, R_obj))
         model = self.scene.model
         self.joints = tuple(model.joint(j).name for j in range(model.njnt))
         self.qpos = [int(model.jnt_qposadr[j]) for j in range(model.njnt)]
         plotted = scenario.plot is not None and "inscribed_ball" in scenario.plot.y
         self.ball = plotted if spec.inscribed_ball is None else spec.inscribed_ball
-        self.columns = _columns(self.joints, self.ball)
+        self.columns = _columns(self.joints, self.ball, self.fingers)
         self.units: dict[str, str] = {
             "converged": "", "error": "", "iterations": "", "singular": "", "measure": "N", "force_closure": "",
             "inscribed_ball": "N | N m" if scenario.measure.torque_scale is None else "N", "fatal_face": "",
             "palm_error": "m", "palm_angle_error": "rad", "helping_total": "N", "rho_min": "N",
             "penetration": "m", "penetration_geom": "", "ik_ms": "ms", "measure_ms": "ms", "time_ms": "ms",
             "touch_ok": "", "touch_error": "m", "touch_angle": "rad", "touch_fingers": "",
-            **{f"residual_{i}": "m" for i in FINGERS}, **{f"F_{i}": "N" for i in FINGERS},
+            **{f"residual_{i}": "m" for i in fingers}, **{f"F_{i}": "N" for i in fingers},
             **{f"fatal_{a}": "m" for a in AXES}, **{f"fatal_f{a}": "N" for a in AXES},
-            **{f"c{i}_{a}": "m" for i in FINGERS for a in AXES}, **{f"palm_{a}": "m" for a in AXES},
+            **{f"c{i}_{a}": "m" for i in fingers for a in AXES}, **{f"palm_{a}": "m" for a in AXES},
             **{f"q_{j}": "rad" for j in self.joints},
         }
         self._q: np.ndarray | None = None  # last converged joint angles of this chain (warm start)
@@ -101,9 +109,6 @@ class RobotStep:
         if self.grasp is not None and sc.contacts:
             raise ScenarioError(f"{self._src}: give the contact targets either as [[contacts]] or as [grasp], "
                                 "not both")
-        if self.grasp is None and len(sc.contacts) != 3:
-            raise ScenarioError(f"{self._src}: the hand has 3 fingers: need exactly 3 [[contacts]] blocks "
-                                f"(fingers 1, 2, 3) or a [grasp] section, got {len(sc.contacts)}")
         if self.grasp is not None and self.palm is None:
             raise ScenarioError(f"{self._src}: [grasp] needs a [palm] pose (the grasp's rays start from it)")
         used = {c.path.parameter for c in sc.contacts if c.path is not None}
@@ -122,6 +127,18 @@ class RobotStep:
             raise ScenarioError(f"{self._src}: sweep parameter(s) {', '.join(map(repr, unused))} move nothing; "
                                 "name them in a [contacts.path], [palm.path] or [[grasp.drive]]")
 
+    def _check_fingers(self, sc: Scenario) -> None:
+        """What depends on the hand's finger count n (known once the model is loaded)."""
+        n = len(self.fingers)
+        if self.grasp is None and len(sc.contacts) != n:
+            raise ScenarioError(f"{self._src}: the hand has {n} fingers: need exactly {n} [[contacts]] blocks "
+                                f"(fingers {', '.join(map(str, self.fingers))}) or a [grasp] section, "
+                                f"got {len(sc.contacts)}")
+        for k, d in enumerate(self.grasp.drive if self.grasp is not None else (), start=1):
+            if d.finger is not None and d.finger > n:
+                raise ScenarioError(f"{self._src}: [[grasp.drive]] #{k} finger: must be 1 .. {n} (the hand has {n} "
+                                    f"fingers), got {d.finger}")
+
     # ------------------------------------------------------------------ poses
     def palm_pose(self, params: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray] | None:
         """World pose ``(R, t)`` of the palm for ``params``, or None without [palm]."""
@@ -134,15 +151,16 @@ class RobotStep:
         return Ro @ R, Ro @ t + to
 
     def targets(self, params: Mapping[str, float], palm_world) -> tuple[np.ndarray, np.ndarray, list[float]]:
-        """Contact points (3, 3) [m], outward normals (3, 3) and frictions, object frame."""
+        """Contact points (n, 3) [m], outward normals (n, 3) and frictions, object frame (n fingers)."""
         m = self.scenario.measure
         if self.grasp is not None:
             from graspsim.taxonomy import sample_contacts
 
             Ro, to = self.object_pose
             R, t = palm_world
+            n = len(self.fingers)
             samples = sample_contacts(self.ows.mesh, Ro.T @ (t - to), Ro.T @ R, self.grasp.type,
-                                      **self.grasp.params_at(params))
+                                      fingers=None if n == 3 else n, **self.grasp_params(params))
             return (np.array([s.point for s in samples]), np.array([s.normal for s in samples]),
                     [m.friction] * len(samples))
         points, normals = [], []
@@ -156,6 +174,12 @@ class RobotStep:
             points.append(foot)
             normals.append(normal if spec.normal is None else np.asarray(spec.normal, dtype=float))
         return np.array(points), np.array(normals), [c.friction for c in self.scenario.contacts]
+
+    def grasp_params(self, params: Mapping[str, float]) -> dict:
+        """The [grasp] type's keyword parameters at sweep values ``params`` for this hand's finger count
+        (``len(self.fingers)``; pass ``fingers=len(self.fingers)`` to graspsim.taxonomy.sample_contacts)."""
+        n = len(self.fingers)
+        return self.grasp.params_at(params) if n == 3 else self.grasp.params_at(params, n)
 
     # ------------------------------------------------------------------- step
     def last_state(self) -> dict | None:
@@ -183,7 +207,7 @@ class RobotStep:
         row.update(iterations=res.iterations, palm_error=float(res.palm_error[0]),
                    palm_angle_error=float(res.palm_error[1]), penetration=float(res.penetration.depth),
                    penetration_geom=res.penetration.geom, ik_ms=1e3 * res.timings["ik"])
-        row.update({f"residual_{i}": float(r) for i, r in zip(FINGERS, res.residuals)})
+        row.update({f"residual_{i}": float(r) for i, r in zip(self.fingers, res.residuals)})
         if res.fitted:  # where the tips really touch (graspsim.robot.touch)
             for i, t in enumerate(res.fitted, start=1):
                 row.update({f"c{i}_{a}": float(v) for a, v in zip(AXES, t.point)})
@@ -193,7 +217,7 @@ class RobotStep:
         if not res.converged:
             return self._flag(row, self._unreached(res), t0)
         self._q = res.q
-        row.update({f"F_{i}": float(f) for i, f in zip(FINGERS, res.forces)})
+        row.update({f"F_{i}": float(f) for i, f in zip(self.fingers, res.forces)})
         row["singular"] = " ".join(map(str, res.singular))
         from graspsim import Contact
 
