@@ -24,6 +24,7 @@ from graspsim.measure import (
     epsilon_simox,
     ows_epsilon,
     robust_quality,
+    torque_force_set,
     inscribed_ball,
     is_force_closure,
     reference_quality,
@@ -36,5 +37,5 @@ __all__ = [
     "Contact", "Epsilon", "FatalSpot", "GraspsimError", "GraspsimWarning", "HelpingForce", "ObjectWrenchSpace",
     "Quality", "Resistibility", "__version__", "epsilon_l1", "epsilon_linf", "grasp_quality", "grasp_quality_many",
     "gravity_wrench", "gws_volume", "OwsEpsilon", "RobustQuality", "epsilon_ows_normalised", "epsilon_simox",
-    "ows_epsilon", "robust_quality", "inscribed_ball", "is_force_closure", "reference_quality", "resistibility",
+    "ows_epsilon", "robust_quality", "torque_force_set", "inscribed_ball", "is_force_closure", "reference_quality", "resistibility",
 ]

@@ -268,6 +268,8 @@ def test_robust_m_in_2d_and_bad_radius():
     assert len(r.values) == 1 + 2 * 2 * 3 + 4 * 2
     with pytest.raises(errors.InvalidInputError):
         g.robust_quality(ows, cs, radius=-1.0)
+    with pytest.raises(errors.InvalidInputError, match="force_set"):
+        g.robust_quality(ows, [cs[0].replace(force_set=[[-1.0, 0.0]])] + cs[1:], radius=0.001)
 
 
 # ------------------------------------------------------------ Simox's OWS-normalised epsilon
@@ -317,3 +319,142 @@ def test_loaded_m_equals_the_physics_checks_lp_that_holds_the_weight():
         rng = np.random.default_rng(0)
         for k in rng.integers(0, len(ows), 10):
             assert resist(cs, ows.points[k], ows.directions[k], edges=8, offset=w_frame) >= q.value * (1 - 1e-7)
+
+
+# ------------------------------------------------------------ torque-exact finger force sets
+def _torque_case(rng, base):
+    J = [rng.normal(size=(3, 3)) * 0.05 for _ in base]
+    lo = [-rng.uniform(0.05, 0.2, 3) for _ in base]
+    hi = [rng.uniform(0.05, 0.2, 3) for _ in base]
+    # eq. 10: F_i = min_j beta_ij / |(J_i^T n_i)_j| (the binding side of each joint)
+    F = []
+    for j, c, l, h in zip(J, base, lo, hi):
+        t = j.T @ (-c.normal)
+        F.append(min((h[k] / t[k]) if t[k] > 0 else (l[k] / t[k]) for k in range(3) if t[k] != 0))
+    return J, lo, hi, [c.replace(max_force=f) for c, f in zip(base, F)]
+
+
+def test_torque_exact_force_set_equals_the_physics_checks_torque_bounded_lp():
+    from graspsim.physics.torque_bound import resist
+
+    ows = box_ows()
+    base = [g.Contact([0.0, 0.0, -0.02], [0, 0, -1], 0.5, 1.0), g.Contact([0.05, 0.01, 0.0], [1, 0, 0], 0.5, 1.0),
+            g.Contact([-0.05, -0.01, 0.005], [-1, 0, 0], 0.5, 1.0)]
+    rng = np.random.default_rng(1)
+    binds = 0
+    for trial in range(6):
+        J, lo, hi, cs = _torque_case(rng, base)
+        exact = [c.replace(force_set=g.torque_force_set(c.normal, c.friction, j, l, h, edges=8, max_force=c.max_force))
+                 for c, j, l, h in zip(cs, J, lo, hi)]
+        q, r, m = g.grasp_quality(ows, exact), g.reference_quality(ows, exact), g.grasp_quality(ows, cs)
+        assert close(q.value, r.value)
+        rt = [resist(cs, p, d, edges=8, jacobians=J, torque_low=lo, torque_high=hi)
+              for p, d in zip(ows.points, ows.directions)]
+        assert close(q.value, min(rt), 1e-8), (q.value, min(rt))
+        assert q.value <= m.value * (1 + 1e-9)
+        binds += q.value < m.value * (1 - 1e-6)
+    assert binds >= 2
+
+
+def test_force_sets_fast_equals_literal_route_both_branches():
+    rng = np.random.default_rng(13)
+    ms = list(meshes().items())
+    seen = set()
+    for i in range(24):
+        name, mesh = ms[i % 4]
+        ows = g.ObjectWrenchSpace.from_mesh(mesh)
+        base = random_contacts(mesh, rng, int(rng.integers(2, 5)))
+        J, lo, hi, cs = _torque_case(rng, base)
+        mixed = [c.replace(force_set=g.torque_force_set(c.normal, c.friction, j, l, h, max_force=c.max_force))
+                 if k % 2 == 0 else c for k, (c, j, l, h) in enumerate(zip(cs, J, lo, hi))]
+        q, r = g.grasp_quality(ows, mixed), g.reference_quality(ows, mixed)
+        assert q.force_closure == r.force_closure
+        assert close(q.value, r.value), (name, q.value, r.value)
+        seen.add(q.force_closure)
+    assert seen == {True, False}
+
+
+def test_force_set_of_a_pyramid_is_the_point_contact():
+    # the friction pyramid capped at F, given as its vertices, is today's contact
+    rng = np.random.default_rng(3)
+    for name, mesh, cs, s in soft_cases(8, seed=5):
+        ows = g.ObjectWrenchSpace.from_mesh(mesh)
+        cs = [c.replace(torsion=0.0) for c in cs]
+        from graspsim.measure.forces import pyramid_edges
+
+        sets = [c.replace(force_set=pyramid_edges(c, s)) for c in cs]
+        assert close(g.grasp_quality(ows, sets, s).value, g.grasp_quality(ows, cs, s).value)
+    with pytest.raises(errors.InvalidForceError):
+        g.Contact([0.0, 0.0, 0.0], [1, 0, 0], force_set=[[1.0, 0.0, 0.0]])  # pulls: no normal force
+    with pytest.raises(errors.InvalidForceError):
+        g.Contact([0.0, 0.0, 0.0], [1, 0, 0], force_set=[[1.0, 0.0]])
+
+
+def test_robot_option_torque_exact_on_the_symmetric_rook_step():
+    import dataclasses
+    from pathlib import Path
+
+    from graspsim.scenario.loader import load_scenario
+    from graspsim.scenario.robot_sections import read_robot
+    from graspsim.sweep.robot_step import RobotStep
+
+    assert read_robot({}, "t.toml", Path(".")).finger_force_set == "eq10"
+    assert read_robot({"finger_force_set": "torque_exact"}, "t.toml", Path(".")).finger_force_set == "torque_exact"
+    with pytest.raises(errors.ScenarioError, match="finger_force_set"):
+        read_robot({"finger_force_set": "exact"}, "t.toml", Path("."))
+    root = Path(__file__).resolve().parents[1]
+    sc = load_scenario(root / "scenarios" / "paper3d_rook.toml")
+    a = RobotStep(sc)
+    b = RobotStep(dataclasses.replace(sc, robot=dataclasses.replace(a.robot_spec, finger_force_set="torque_exact")))
+    ra, rb = a({"turn": 120.0}), b({"turn": 120.0})
+    # the joint torques bind there (issue 16: about 0.91 M); elsewhere on the sweep they need not
+    assert 0.85 * ra["measure"] < rb["measure"] < 0.97 * ra["measure"]
+    cs = b.last_state()["contacts"]
+    assert all(c.force_set is not None for c in cs)
+    assert close(g.reference_quality(b.ows, cs, 8, surface_tol=np.inf).value, rb["measure"])
+    r0, r1 = a({"turn": 36.0}), b({"turn": 36.0})
+    assert close(r0["measure"], r1["measure"], 1e-6)
+
+
+def test_soft_fingers_loads_and_force_sets_on_the_box_hierarchy_path():
+    from graspsim.measure.quality import wrench_tree
+
+    rng = np.random.default_rng(21)
+    mesh = trimesh.creation.torus(0.06, 0.025, major_sections=40, minor_sections=24)
+    ows = g.ObjectWrenchSpace.from_mesh(mesh)
+    assert wrench_tree(ows) is not None
+    kinds = set()
+    for i in range(6):
+        cs = random_contacts(mesh, rng, int(rng.integers(3, 5)), mu=(0.4, 0.9), force=(2.0, 6.0))
+        load = None
+        if i % 3 == 0:
+            cs = [c.replace(torsion=0.004) for c in cs]
+        elif i % 3 == 1:
+            load = random_load(rng, 3, force=2.0, torque=0.02)
+        else:
+            J, lo, hi, cs = _torque_case(rng, cs)
+            cs = [c.replace(force_set=g.torque_force_set(c.normal, c.friction, j, l, h, max_force=c.max_force))
+                  for c, j, l, h in zip(cs, J, lo, hi)]
+        q, r = g.grasp_quality(ows, cs, 6, load=load), g.reference_quality(ows, cs, 6, load=load)
+        assert close(q.value, r.value), (i, q.value, r.value)
+        kinds.add(q.value > 0)
+    assert kinds == {True, False}
+
+
+def test_force_sets_in_2d_fast_equals_literal_route():
+    from graspsim.measure.forces import pyramid_edges
+
+    rng = np.random.default_rng(17)
+    seen = set()
+    for i in range(30):
+        xy = U_SHAPE if i % 2 else SQUARE
+        ows = g.ObjectWrenchSpace.from_polygon(xy)
+        cs = random_polygon_contacts(xy, rng, int(rng.integers(2, 5)))
+        # a cut pyramid: its two edges at different lengths and the normal push between them
+        cs = [c.replace(force_set=np.vstack([pyramid_edges(c, 2) * rng.uniform(0.3, 1.0, (2, 1)),
+                                             -c.normal * c.max_force])) if k % 2 == 0 else c
+              for k, c in enumerate(cs)]
+        q, r = g.grasp_quality(ows, cs), g.reference_quality(ows, cs)
+        assert close(q.value, r.value), (q.value, r.value)
+        seen.add(q.force_closure)
+    assert seen == {True, False}

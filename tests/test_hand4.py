@@ -226,7 +226,7 @@ def test_scenario_checks_against_the_hands_finger_count(tmp_path):
                      "sweep": {"parameters": [{"name": "s", "values": [0.0]}]}}
     with pytest.raises(ScenarioError, match=r"finger: must be 1 \.\. 4 \(the hand has 4 fingers\), got 5"):
         make_step(parse_scenario(drive5, source=tmp_path / "s.toml"))
-    with pytest.raises(ScenarioError, match=r"\[robot\] fingers.*site is required"):
+    with pytest.raises(ScenarioError, match=r"\[robot\] fingers\[1\]: missing required key 'site'"):
         parse_scenario(base | {"robot": {"model": str(MODEL), "fingers": [{"geom": "tip1_geom"}]},
                                "contacts": three["contacts"]}, source=tmp_path / "s.toml")
 
@@ -257,3 +257,26 @@ def test_the_physics_check_drives_four_fingers(tmp_path):
     sim = hand_scene(step.scene, res.q, res.finger_forces, list(res.contacts), fr[0])
     assert len(sim.fingers) == 4 and all(len(f.dofs) == 3 for f in sim.fingers)
     assert sorted(set(sim.finger_geoms.values()) - {0}) == [1, 2, 3, 4] and len(sim.tip_geoms) == 4
+
+
+def test_a_plan_with_the_four_fingered_hand(tmp_path):
+    """graspsim plan searches 4 fingers' parameters; its best grasp file names the hand, and
+    `graspsim run` on it gives the planner's M bit for bit."""
+    from graspsim.cli import main
+    from graspsim.plan import plan_grasp
+    from graspsim.sweep import read_csv
+
+    text = SCENARIO.read_text().replace('stop = 140.0, steps = 29', 'stop = 80.0, steps = 3')
+    text = text.replace('"../assets/objects/rook_fine.stl"', repr(str(REPO / "assets" / "objects" / "rook_fine.stl")))
+    text = text.replace('"../models/arm_hand4.toml"', repr(str(HAND)))
+    (tmp_path / "s.toml").write_text(text)
+    res = plan_grasp(tmp_path / "s.toml", tmp_path / "plan", evaluations=8, seed=2, top=1)
+    header = (tmp_path / "plan" / "plan.csv").read_text().splitlines()[0].split(",")
+    for name in ("angles_4", "level_4", "F_4", "residual_4"):
+        assert name in header
+    assert res.best_measure is not None and res.best_measure > 0
+    best = tmp_path / "plan" / "grasp_1.toml"
+    robot = tomllib.loads(best.read_text())["robot"]
+    assert len(robot["fingers"]) == 4 and robot["model"].endswith("arm_hand4.xml")
+    assert main(["run", str(best), "--out", str(tmp_path / "run"), "--no-progress", "--no-rrd", "--no-plots"]) == 0
+    assert read_csv(tmp_path / "run" / "results.csv")["measure"][0] == res.best_measure

@@ -8,6 +8,7 @@ from graspsim.measure.epsilon import (
     Epsilon, OwsEpsilon, epsilon_l1, epsilon_linf, epsilon_ows_normalised, epsilon_simox, ows_epsilon,
 )
 from graspsim.measure.robust import RobustQuality, robust_quality
+from graspsim.measure.force_sets import torque_force_set
 from graspsim.measure.loads import gravity_wrench
 from graspsim.measure.ows import ObjectWrenchSpace
 from graspsim.measure.quality import FatalSpot, HelpingForce, Quality, grasp_quality
@@ -19,4 +20,5 @@ __all__ = [
     "epsilon_l1", "epsilon_linf", "grasp_quality", "grasp_quality_many", "gws_volume", "inscribed_ball",
     "gravity_wrench", "is_force_closure", "reference_quality", "resistibility",
     "OwsEpsilon", "epsilon_ows_normalised", "epsilon_simox", "ows_epsilon", "RobustQuality", "robust_quality",
+    "torque_force_set",
 ]

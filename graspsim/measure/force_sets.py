@@ -93,3 +93,20 @@ def torque_force_set(normal, friction: float, jacobian, lower, upper, *, edges: 
     scale = float(np.abs(V).max())
     V = V[np.unique(np.round(V / scale, 10), axis=0, return_index=True)[1]]
     return V[np.lexsort(V.T[::-1])]  # a deterministic order
+
+
+#: the values of the scenario option ``[robot] finger_force_set``
+FINGER_FORCE_SETS = ("eq10", "torque_exact")
+
+
+def torque_exact_contacts(contacts, jacobians, torque_low, torque_high, *, rotation=None, edges: int = 8) -> list:
+    """The contacts with each finger's exact force set (``[robot] finger_force_set = "torque_exact"``).
+
+    contacts : the eq. 10 contacts (their ``max_force`` is F_i, kept as the normal cap, as the
+    physics check's torque-bounded LP keeps it). jacobians, torque_low, torque_high : per contact
+    the (3, q) world-frame fingertip Jacobian and its (q,) joint torque limits [N m]. rotation :
+    object -> world. Returns new contacts with ``force_set`` = pyramid ∩ torque box ∩ cap.
+    """
+    return [c.replace(force_set=torque_force_set(c.normal, c.friction, J, lo, hi, edges=edges, rotation=rotation,
+                                                 max_force=c.max_force))
+            for c, J, lo, hi in zip(contacts, jacobians, torque_low, torque_high)]

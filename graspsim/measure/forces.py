@@ -117,7 +117,7 @@ def polytope_rows(V: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np
     key = np.round(np.hstack([eq[:, :-1], off[:, None] / scale]), 12)
     _, first = np.unique(key, axis=0, return_index=True)
     first = np.sort(first)
-    verts = np.array([v for v in hull.vertices if np.abs(Y[v]).max() > 0])
+    verts = np.array([v for v in hull.vertices if np.abs(Y[v]).max() > 1e-12 * scale])
     return B, eq[first, :-1], off[first], Y[verts] @ B.T
 
 
@@ -152,6 +152,8 @@ class ForceModel:
     bases: tuple
     primitives: tuple
     max_forces: np.ndarray
+    #: per contact: True where it is given by its force polytope (``Contact.force_set``)
+    polytopes: tuple = ()
 
     @property
     def p(self) -> int:
@@ -264,4 +266,5 @@ def force_model(contacts, origin: np.ndarray, edges: int = 8) -> ForceModel:
         dim=dim, dw=dw, G=np.hstack(G_cols), A=A, b=b, side=side,
         effort=E, blocks=tuple(blocks), bases=tuple(bases), primitives=tuple(prims),
         max_forces=np.array([c.max_force for c in contacts]),
+        polytopes=tuple(c.force_set is not None for c in contacts),
     )

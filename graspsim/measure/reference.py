@@ -102,8 +102,17 @@ def helping_lp(model: ForceModel, D: np.ndarray, negative: str = "w1", load=None
     if negative not in NEGATIVE_SETS:
         raise InvalidInputError(f"negative must be one of {list(NEGATIVE_SETS)}, got {negative!r}")
     dw = model.dw
-    W = np.vstack(model.primitives).T
-    sizes = [len(P) for P in model.primitives]
+    prims = list(model.primitives)
+    if load is None:
+        # a finger given by its force polytope enters the effort-normalised sets through the cone
+        # of its set at 0, scaled to its largest normal force (as a pyramid's edges are at F_i)
+        for i, poly in enumerate(model.polytopes):
+            if poly:
+                P = prims[i]
+                fn = P[:, : model.dim] @ (model.bases[i] @ model.effort[i, model.blocks[i]])  # normal forces
+                prims[i] = P * (model.max_forces[i] / fn)[:, None]
+    W = np.vstack(prims).T
+    sizes = [len(P) for P in prims]
     N, K = W.shape[1], D.shape[0]
     groups = [np.ones(N)] if negative == "w1" and load is None else []
     if negative == "full" or load is not None:

@@ -4,6 +4,9 @@
 Exact at every face corner: each exact LP's optimal basis stays optimal over a cone
 of directions, so one matrix product certifies every OWS point in that cone
 (see :mod:`graspsim.measure.gauge`); LPs are solved only where no known basis covers.
+Once the cones met get small, the points left solve their LPs together
+(:func:`batch_dual_simplex`: the dual simplex vectorised over points), each ending on an
+optimal basis too.
 """
 
 from __future__ import annotations

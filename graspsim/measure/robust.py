@@ -105,6 +105,11 @@ def robust_quality(ows: ObjectWrenchSpace, contacts, radius: float, edges: int =
         raise InvalidInputError(f"radius must be >= 0 metres, got {r}")
     if isinstance(directions, bool) or not isinstance(directions, (int, np.integer)) or directions < 1:
         raise InvalidInputError(f"directions must be an integer >= 1, got {directions!r}")
+    if any(c.force_set is not None for c in contacts):
+        raise InvalidInputError(
+            "robust_quality cannot move a contact given by its force_set (the set depends on the finger's "
+            "pose and normal); accepted: contacts with friction, max_force and torsion"
+        )
     k = 2 if ows.dim == 2 else int(directions)
     nominal = grasp_quality(ows, contacts, edges, negative=negative, surface_tol=surface_tol, load=load)
     if r == 0:

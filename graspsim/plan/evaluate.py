@@ -151,7 +151,9 @@ class Evaluator:
         local = verts - p
         radius = float(np.sqrt(np.max(np.einsum("ij,ij->i", local, local))))
         total = 0.0
-        for ray in _REGISTRY[step.grasp.type](radius, **step.grasp.params_at({})):
+        n = len(getattr(step, "fingers", (1, 2, 3)))
+        extra = {"fingers": n} if n != 3 else {}  # a hand of n fingers (docs/hands.md)
+        for ray in _REGISTRY[step.grasp.type](radius, **step.grasp.params_at({}, n), **extra):
             o = p + R @ np.asarray(ray.origin, float)
             d = R @ np.asarray(ray.direction, float)
             d = d / np.linalg.norm(d)
@@ -167,7 +169,7 @@ class Evaluator:
         error = str(row.get("error") or "")
         if not row.get("converged"):
             if error.startswith("unreachable"):
-                res = [float(row.get(f"residual_{i}") or 0.0) for i in (1, 2, 3)]
+                res = [float(row.get(f"residual_{i}") or 0.0) for i in getattr(self.step, "fingers", (1, 2, 3))]
                 violation += sum(res) + float(row.get("palm_error") or 0.0) + 0.1 * float(
                     row.get("palm_angle_error") or 0.0)
                 why.append("unreachable (IK did not converge)")

@@ -54,6 +54,18 @@ def _rel(path, folder: Path) -> str:
         return target.as_posix()
 
 
+def _hand_keys(r, folder: Path) -> dict:
+    """The [robot] keys of a hand other than the repository's (docs/hands.md)."""
+    if getattr(r, "hand", None) is None:
+        return {}
+    from graspsim.robot.hand import hand_table
+
+    keys = hand_table(r.hand, lambda p: _rel(p, folder))
+    if r.model is not None:  # [robot] model wins over the hand's
+        keys.pop("model", None)
+    return keys
+
+
 def scenario_text(scenario, palm: dict, grasp: dict, folder: Path, *, name: str, title: str,
                   comment: str = "") -> str:
     """The TOML text of ``scenario`` (a loaded robot scenario) with ``palm`` / ``grasp`` tables
@@ -72,7 +84,7 @@ def scenario_text(scenario, palm: dict, grasp: dict, folder: Path, *, name: str,
             "object_position": list(r.object_position) if r.object_position is not None else None,
             "object_quat": list(r.object_quat) if r.object_quat is not None else None,
             "ik": dict(r.ik) if r.ik else None, "warm_start": r.warm_start, "inscribed_ball": r.inscribed_ball,
-            "warm_start_chain": getattr(r, "warm_start_chain", None)})
+            "warm_start_chain": getattr(r, "warm_start_chain", None), **_hand_keys(r, folder)})
     lines += _section("palm", palm)
     lines += _section("grasp", grasp)
     return "\n".join(lines)

@@ -95,6 +95,7 @@ class SearchSpace:
     other_params: dict
     R0: np.ndarray
     centre: np.ndarray
+    fingers: int = FINGERS  # the hand's finger count (RobotStep.fingers)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -129,9 +130,9 @@ class SearchSpace:
         out = {k: (list(x) if isinstance(x, (list, tuple)) else x) for k, x in self.other_params.items()}
         for p in self.params:
             if p == "depth":
-                out[p] = [float(v["distance"]) + float(v[f"level_{i}"]) for i in range(1, FINGERS + 1)]
+                out[p] = [float(v["distance"]) + float(v[f"level_{i}"]) for i in range(1, self.fingers + 1)]
             else:
-                out[p] = [float(v[f"{p}_{i}"]) for i in range(1, FINGERS + 1)]
+                out[p] = [float(v[f"{p}_{i}"]) for i in range(1, self.fingers + 1)]
         return out
 
     def decompose(self, R, p, grasp_params: dict) -> dict:
@@ -142,7 +143,7 @@ class SearchSpace:
         out = {"rot_x": rot[0], "rot_y": rot[1], "rot_z": rot[2], "shift_x": local[0], "shift_y": local[1],
                "distance": -local[2]}
         for name in self.params:
-            val = np.broadcast_to(np.asarray(grasp_params[name], float), (FINGERS,))
+            val = np.broadcast_to(np.asarray(grasp_params[name], float), (self.fingers,))
             if name == "depth":  # searched as the rays' level along the approach, relative to the centre
                 out.update({f"level_{i}": float(x) - out["distance"] for i, x in enumerate(val, start=1)})
             else:
@@ -173,18 +174,19 @@ def default_space(step, overrides: dict | None = None, fixed: tuple[str, ...] = 
     R0w, p0w = step.palm_pose({d.parameter: 0.0 for d in grasp.drive} | (
         {step.palm.path.parameter: 0.0} if step.palm.path is not None else {}))
     R0, p0 = Ro.T @ R0w, Ro.T @ (p0w - to)
-    defaults = grasp_parameters(grasp.type)
+    n = len(getattr(step, "fingers", ())) or FINGERS
+    defaults = grasp_parameters(grasp.type, n)
     base = {k: grasp.params.get(k, v) for k, v in defaults.items()}
-    searched = tuple(k for k in base if k in PARAM_BOUNDS and np.size(base[k]) in (1, FINGERS))
+    searched = tuple(k for k in base if k in PARAM_BOUNDS and np.size(base[k]) in (1, n))
     other = {k: v for k, v in base.items() if k not in searched}
-    space = SearchSpace((), {}, grasp.type, searched, other, R0, centre)
+    space = SearchSpace((), {}, grasp.type, searched, other, R0, centre, n)
     start = space.decompose(R0, p0, {k: base[k] for k in searched})
     bounds = {"rot_x": (-math.pi, math.pi), "rot_y": (-math.pi, math.pi), "rot_z": (-math.pi, math.pi),
               "shift_x": (-radius / 2, radius / 2), "shift_y": (-radius / 2, radius / 2),
               "distance": (0.0, radius + 0.12)}
     for k in searched:
         key, b = ("level", (-radius, radius)) if k == "depth" else (k, PARAM_BOUNDS[k])
-        bounds.update({f"{key}_{i}": b for i in range(1, FINGERS + 1)})
+        bounds.update({f"{key}_{i}": b for i in range(1, n + 1)})
     overrides = dict(overrides or {})
     unknown = sorted(set(overrides) - set(bounds)) + sorted(set(fixed) - set(bounds))
     if unknown:

@@ -25,8 +25,8 @@ row set) it had at the previous step:
 
 The first map of an object (no bases yet) is the plain map's own computation, keeping each
 direction's basis. So every value is certified by an optimal basis, as in the plain map;
-only the work per value drops. Grasps that are not force closure go to
-:func:`graspsim.resistibility` (Farkas certificates). Tests compare both on seeded sweeps.
+only the work per value drops. Grasps that are not force closure get the plain map's
+Farkas route (:func:`graspsim.measure.resistibility.corner_gauges`). Tests compare both on seeded sweeps.
 The measure core is used, not changed: :class:`~graspsim.measure.gauge.GaugeSolver` and the
 map's own post-processing (the per-face and per-vertex minima of measure.md).
 """
@@ -39,7 +39,7 @@ import numpy as np
 
 from graspsim.measure.gauge import GaugeSolver, Solved
 from graspsim.measure.quality import disturbances_t, prepare, wrench_tree
-from graspsim.measure.resistibility import Resistibility, _inverses, batch_dual_simplex, corner_gauges, resistibility
+from graspsim.measure.resistibility import Resistibility, _inverses, batch_dual_simplex, corner_gauges
 from graspsim.measure.tolerances import tol
 
 #: lower bounds (bases x directions) evaluated at a time when choosing a start basis
@@ -69,10 +69,13 @@ class WarmMap:
         if solver.full_rank:
             margin, _ = solver.center()
             fc = margin > tol.zero * model.scale
-        if not fc:
-            r = resistibility(ows, contacts, edges=edges, surface_tol=float("inf"))
-            self.n_lps += r.n_lps
-            return r
+        if not fc:   # the plain map's Farkas route, on this solver (no second set-up)
+            with np.errstate(divide="ignore"):
+                rho = 1.0 / corner_gauges(solver, disturbances_t(ows), False, wrench_tree(ows))
+            rho[rho < tol.zero * model.scale] = 0.0
+            n_lps = solver.n_lps + 1
+            self.n_lps += n_lps
+            return self._assemble(ows, rho, False, time.perf_counter() - t0, n_lps)
         key = (id(ows), solver.C.shape[0], solver.m)
         if key != self._key:
             self._bases, self._key, self._owner = None, key, None

@@ -76,13 +76,13 @@ class HandSpec:
 DEFAULT_HAND = HandSpec()
 
 
-def _fail(where: str, message: str) -> RobotError:
-    return RobotError(f"{where}: {message}")
+def _fail(where: str, message: str, key: str | None = None) -> RobotError:
+    return RobotError(f"{where} {key}: {message}" if key else f"{where}: {message}")
 
 
 def _name(value, where: str, key: str) -> str:
     if not isinstance(value, str) or not value:
-        raise _fail(where, f"{key} must be a non-empty string (a name in the MJCF model), got {value!r}")
+        raise _fail(where, f"must be a non-empty string (a name in the MJCF model), got {value!r}", key)
     return value
 
 
@@ -99,16 +99,17 @@ def hand_from_table(table: dict, where: str, base_dir: Path) -> HandSpec:
     if "model" in table:
         model = (base_dir / _name(table["model"], where, "model")).resolve()
         if not model.is_file():
-            raise _fail(where, f"model: robot model file not found: {model} (relative paths are resolved "
-                               f"against {base_dir})")
+            raise _fail(where, f"robot model file not found: {model} (relative paths are resolved "
+                               f"against {base_dir})", "model")
     fingers = None
     if "fingers" in table:
         raw = table["fingers"]
         if not isinstance(raw, list) or not raw:
-            raise _fail(where, f"fingers must be a non-empty array of tables {{ site, geom, joints }}, got {raw!r}")
+            raise _fail(where, f"must be a non-empty array of tip site names or tables {{ site, geom, joints }}, "
+                               f"got {raw!r}", "fingers")
         out = []
         for k, f in enumerate(raw, start=1):
-            w = f"{where} fingers #{k}"
+            w = f"{where} fingers[{k}]"
             if isinstance(f, str):
                 f = {"site": f}
             if not isinstance(f, dict):
@@ -117,18 +118,18 @@ def hand_from_table(table: dict, where: str, base_dir: Path) -> HandSpec:
             if bad:
                 raise _fail(w, f"unknown key(s) {', '.join(map(repr, bad))}; accepted: {', '.join(FINGER_KEYS)}")
             if "site" not in f:
-                raise _fail(w, "site is required (the tip site, at the centre of the tip sphere)")
+                raise _fail(w, "missing required key 'site' (the tip site, at the centre of the tip sphere)")
             joints = None
             if "joints" in f:
                 j = f["joints"]
                 if not isinstance(j, list) or not j or not all(isinstance(x, str) and x for x in j):
-                    raise _fail(w, f"joints must be a non-empty array of joint names, got {j!r}")
+                    raise _fail(w, f"must be a non-empty array of joint names, got {j!r}", "joints")
                 joints = tuple(j)
             out.append(FingerSpec(_name(f["site"], w, "site"),
                                   _name(f["geom"], w, "geom") if "geom" in f else None, joints))
         sites = [f.site for f in out]
         if len(set(sites)) != len(sites):
-            raise _fail(where, f"fingers name a tip site twice: {sites}")
+            raise _fail(where, f"name a tip site twice: {sites}", "fingers")
         fingers = tuple(out)
     return HandSpec(model=model, palm_site=_name(table.get("palm_site", "palm"), where, "palm_site"),
                     fingers=fingers, home=_name(table.get("home", "home"), where, "home"), source=where)
@@ -144,3 +145,20 @@ def read_hand_file(path: str | Path) -> HandSpec:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise RobotError(f"cannot read hand file {p}: {exc}") from exc
     return hand_from_table(table, str(p), p.parent)
+
+
+def hand_table(hand: HandSpec, relative=str) -> dict:
+    """The ``[robot]`` keys that give ``hand`` back (the inverse of :func:`hand_from_table`, for
+    writing a scenario): ``model`` (``relative(path)``), ``palm_site``, ``fingers`` (site, geom,
+    joints as given), ``home``; keys at their defaults are left out."""
+    out: dict = {}
+    if hand.model is not None:
+        out["model"] = relative(hand.model)
+    if hand.palm_site != "palm":
+        out["palm_site"] = hand.palm_site
+    if hand.fingers is not None:
+        out["fingers"] = [{"site": f.site, **({"geom": f.geom} if f.geom is not None else {}),
+                           **({"joints": list(f.joints)} if f.joints is not None else {})} for f in hand.fingers]
+    if hand.home != "home":
+        out["home"] = hand.home
+    return out

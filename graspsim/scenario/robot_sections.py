@@ -48,6 +48,9 @@ class RobotSpec:
     inscribed_ball: bool | None = None
     warm_start_chain: int = 256
     hand: object | None = None
+    #: each finger's force set in the measure: "eq10" (the paper: pyramid capped at F_i) or
+    #: "torque_exact" (pyramid ∩ joint-torque box ∩ F_i cap, docs/measure.md)
+    finger_force_set: str = "eq10"
 
 
 @dataclass(frozen=True)
@@ -159,7 +162,7 @@ def read_robot(table: dict, source: str, base_dir: Path) -> RobotSpec:
     """Validate ``[robot]``: model, object_position, object_quat, ik, warm_start, inscribed_ball."""
     t = Table(table, source, "[robot]",
               ("model", "object_position", "object_quat", "ik", "warm_start", "inscribed_ball",
-               "warm_start_chain", *HAND_KEYS))
+               "warm_start_chain", "finger_force_set", *HAND_KEYS))
     model = None
     if t.has("model"):
         model = (base_dir / t.string("model")).resolve()
@@ -176,7 +179,8 @@ def read_robot(table: dict, source: str, base_dir: Path) -> RobotSpec:
     return RobotSpec(model=model, object_position=t.vector("object_position", None, sizes=(3,)),
                      object_quat=_unit_quat(t, "object_quat"), ik=ik,
                      warm_start=t.boolean("warm_start", True), inscribed_ball=ball,
-                     warm_start_chain=t.integer("warm_start_chain", 256, minimum=1), hand=_read_hand(t, base_dir))
+                     warm_start_chain=t.integer("warm_start_chain", 256, minimum=1), hand=_read_hand(t, base_dir),
+                     finger_force_set=t.string("finger_force_set", "eq10", choices=("eq10", "torque_exact")))
 
 
 #: keys of [robot] that describe the hand (docs/hands.md)
@@ -189,21 +193,22 @@ def _read_hand(t: Table, base_dir: Path):
         return None
     from dataclasses import replace
 
-    from graspsim.errors import GraspsimError
+    from graspsim.errors import GraspsimError, ScenarioError
     from graspsim.robot.hand import HandSpec, hand_from_table, read_hand_file
 
-    key = "hand"
-    try:
-        hand = HandSpec()
-        if t.has("hand"):
+    hand = HandSpec()
+    if t.has("hand"):
+        try:
             hand = read_hand_file(base_dir / t.string("hand"))
-        inline = {k: t.data[k] for k in ("palm_site", "fingers", "home") if t.has(k)}
-        if inline:
-            key = next(iter(inline))
-            given = hand_from_table(inline, f"{t.where}", base_dir)
-            hand = replace(hand, **{k: getattr(given, k) for k in inline}, source=hand.source or given.source)
-    except GraspsimError as exc:
-        t.fail(str(exc).removeprefix(f"{t.where}: "), key)
+        except GraspsimError as exc:
+            t.fail(str(exc), "hand")
+    inline = {k: t.data[k] for k in ("palm_site", "fingers", "home") if t.has(k)}
+    if inline:
+        try:
+            given = hand_from_table(inline, t.where, base_dir)
+        except GraspsimError as exc:  # already located at [robot] and the key
+            raise ScenarioError(f"{t.source}: {exc}") from exc
+        hand = replace(hand, **{k: getattr(given, k) for k in inline}, source=hand.source or given.source)
     return hand
 
 

@@ -229,12 +229,30 @@ class RobotStep:
                                                                       res.finger_forces) if not ff.singular]
         if not contacts:
             return self._flag(row, "every finger is singular (eq. 10 unbounded): no contact force", t0, True)
+        if getattr(self.robot_spec, "finger_force_set", "eq10") == "torque_exact":
+            contacts = self._torque_exact(contacts, res)
         self._measure(row, contacts)
         self._last["residuals"] = np.asarray(res.residuals, dtype=float)
         row["converged"] = True
         row["error"] = ""
         row["time_ms"] = 1e3 * (time.perf_counter() - t0)
         return row
+
+    def _torque_exact(self, contacts: list, res) -> list:
+        """Each finger's exact force set: pyramid ∩ joint-torque box ∩ F_i (docs/measure.md)."""
+        import mujoco
+
+        from graspsim.measure.force_sets import torque_exact_contacts
+        from graspsim.robot.forces import finger_jacobian
+
+        robot = self.scene
+        robot.data.qpos[:] = res.q
+        mujoco.mj_kinematics(robot.model, robot.data)
+        mujoco.mj_comPos(robot.model, robot.data)
+        live = [f for f, ff in zip(robot.fingers, res.finger_forces) if not ff.singular]
+        return torque_exact_contacts(contacts, [finger_jacobian(robot.model, robot.data, f) for f in live],
+                                     [f.torque_low for f in live], [f.torque_high for f in live],
+                                     rotation=self.object_pose[0], edges=self.scenario.measure.edges)
 
     def _measure(self, row: dict, contacts: list) -> None:
         from graspsim import grasp_quality, inscribed_ball
