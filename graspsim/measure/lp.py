@@ -121,7 +121,13 @@ class LinearProgram:
 
         status is ``"optimal"``, ``"infeasible"``, ``"unbounded"`` or raises SolverError.
         """
-        self.h.run()
+        run = self.h.run()
+        if run == self._hs.HighsStatus.kError and self.h.getModelStatus() == self._hs.HighsModelStatus.kNotset:
+            # HiGHS keeps one global thread scheduler per process, sized by the first instance that ran:
+            # after another Highs() with default threads ran (a user's code, another library), asking for
+            # threads=1 makes run() fail at once. Accept the existing scheduler and solve again.
+            self.h.setOptionValue("threads", 0)
+            self.h.run()
         self.n_solves += 1
         ms = self.h.getModelStatus()
         MS = self._hs.HighsModelStatus
