@@ -367,14 +367,24 @@ def _quality(ows, contacts, edges, negative, surface_tol, t0, check: bool = True
         fc = margin > zero
     if fc:
         gamma, k = max_gauge(solver, disturbances_t(ows), y0, wrench_tree(ows))
-        M = 1.0 / gamma
-        fatal = FatalSpot(face=int(ows.faces[k]), point=ows.points[k].copy(), force=M * ows.directions[k])
-        return Quality(
-            value=M, force_closure=True, fatal=fatal, helping=(), helping_total=0.0, rho_min=M,
-            time_s=time.perf_counter() - t0, n_lps=solver.n_lps + 1, negative=negative,
-            extra={"fatal_index": k},
-        )
-    total, ks, rho, n_lps = helping_force(model, disturbances_t(ows), negative, wrench_tree(ows))
+        return _positive(ows, gamma, k, True, solver.n_lps + 1, negative, t0, {})
+    found = helping_force(model, disturbances_t(ows), negative, wrench_tree(ows))
+    return _helping(ows, found, zero, False, 1 if solver.full_rank else 0, negative, t0, {})
+
+
+def _positive(ows, gamma, k, fc, n_lps, negative, t0, extra) -> Quality:
+    """The Quality of a grasp that resists every push up to M = 1 / gamma; fatal spot: OWS point k."""
+    M = 1.0 / gamma
+    fatal = FatalSpot(face=int(ows.faces[k]), point=ows.points[k].copy(), force=M * ows.directions[k])
+    return Quality(
+        value=M, force_closure=fc, fatal=fatal, helping=(), helping_total=0.0, rho_min=M,
+        time_s=time.perf_counter() - t0, n_lps=n_lps, negative=negative, extra={**extra, "fatal_index": k},
+    )
+
+
+def _helping(ows, found, zero, fc, n_lps, negative, t0, extra) -> Quality:
+    """The Quality of the negative branch from ``helping_force``'s ``(total, ks, rho, n_lps)``."""
+    total, ks, rho, n = found
     if total <= zero:
         total, ks, rho = 0.0, ks[:0], rho[:0]
     helping = tuple(
@@ -382,9 +392,9 @@ def _quality(ows, contacts, edges, negative, surface_tol, t0, check: bool = True
         for k, r in sorted(zip(ks.tolist(), rho.tolist()), key=lambda kr: -kr[1])
     )
     return Quality(
-        value=-total, force_closure=False, fatal=None, helping=helping, helping_total=total, rho_min=0.0,
-        time_s=time.perf_counter() - t0, n_lps=n_lps + (1 if solver.full_rank else 0), negative=negative,
-        extra={"helping_index": ks, "helping_rho": rho},
+        value=-total, force_closure=fc, fatal=None, helping=helping, helping_total=total, rho_min=0.0,
+        time_s=time.perf_counter() - t0, n_lps=n + n_lps, negative=negative,
+        extra={**extra, "helping_index": ks, "helping_rho": rho},
     )
 
 
@@ -405,22 +415,6 @@ def _loaded(ows, model, negative, t0, load) -> Quality:
     extra = {"load": load.copy(), "holds_load": holds}
     if holds:
         gamma, k = max_gauge(solver, disturbances_t(ows), y0, wrench_tree(ows))
-        M = 1.0 / gamma
-        fatal = FatalSpot(face=int(ows.faces[k]), point=ows.points[k].copy(), force=M * ows.directions[k])
-        return Quality(
-            value=M, force_closure=fc, fatal=fatal, helping=(), helping_total=0.0, rho_min=M,
-            time_s=time.perf_counter() - t0, n_lps=solver.n_lps + n_lps, negative=negative,
-            extra={**extra, "fatal_index": k},
-        )
-    total, ks, rho, n = helping_force(model, disturbances_t(ows), negative, wrench_tree(ows), load=load)
-    if total <= zero:
-        total, ks, rho = 0.0, ks[:0], rho[:0]
-    helping = tuple(
-        HelpingForce(face=int(ows.faces[k]), point=ows.points[k].copy(), force=r * ows.directions[k])
-        for k, r in sorted(zip(ks.tolist(), rho.tolist()), key=lambda kr: -kr[1])
-    )
-    return Quality(
-        value=-total, force_closure=fc, fatal=None, helping=helping, helping_total=total, rho_min=0.0,
-        time_s=time.perf_counter() - t0, n_lps=n + n_lps, negative=negative,
-        extra={**extra, "helping_index": ks, "helping_rho": rho},
-    )
+        return _positive(ows, gamma, k, fc, solver.n_lps + n_lps, negative, t0, extra)
+    found = helping_force(model, disturbances_t(ows), negative, wrench_tree(ows), load=load)
+    return _helping(ows, found, zero, fc, n_lps, negative, t0, extra)
