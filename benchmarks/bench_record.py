@@ -9,7 +9,7 @@ jobs on a shared machine) and their ratios are printed (the target: recorded <= 
 warmed first, so neither side builds the OWS. Then, in this process, where a recorded step's
 time goes (``Recorder.map_time_s`` / ``log_time_s``), and the sweep's maps plain and warm-started.
 
-    python benchmarks/bench_record.py [--repeat 3] [--skip-validate]
+    python benchmarks/bench_record.py [--repeat 3] [--skip-validate] [--blas-threads 1]
 """
 
 from __future__ import annotations
@@ -27,11 +27,15 @@ REPO = Path(__file__).resolve().parents[1]
 ROOK = REPO / "scenarios" / "paper3d_rook.toml"
 
 
+#: extra environment of the timed processes (``--blas-threads``)
+ENV: dict[str, str] = {}
+
+
 def timed(cmd: list[str]) -> tuple[float, float]:
     """(wall time, CPU time user + system over all its threads) of one process [s]."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            env=dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl")))
+                            env=dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"), **ENV))
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
     proc.returncode = os.waitstatus_to_exitcode(status)
@@ -111,9 +115,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--skip-validate", action="store_true")
+    ap.add_argument("--blas-threads", type=int, default=None,
+                    help="OPENBLAS_NUM_THREADS of both sides (default: unset, what a user gets); 1 removes the "
+                         "CPU that OpenBLAS's idle worker spins away, which varies with the machine's load")
     args = ap.parse_args()
+    if args.blas_threads is not None:
+        ENV["OPENBLAS_NUM_THREADS"] = str(args.blas_threads)
     exe = [sys.executable, "-m", "graspsim"]
-    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at start")
+    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at start; "
+          f"OPENBLAS_NUM_THREADS={ENV.get('OPENBLAS_NUM_THREADS', os.environ.get('OPENBLAS_NUM_THREADS', 'unset'))}")
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
         timed(exe + ["run", str(ROOK), "--out", str(out / "warm"), "--no-rrd", "--no-progress"])  # OWS cache

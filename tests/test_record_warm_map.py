@@ -70,3 +70,27 @@ def test_warm_map_on_a_new_object_starts_afresh(rook):
     mid = 0.5 * (lo + hi)
     c2 = grasp(other, [mid + [hi[0] - mid[0], 0, 0], mid - [hi[0] - mid[0], 0, 0], mid + [0, hi[1] - mid[1], 0]])
     same(warm(other, c2).corner, resistibility(other, c2, surface_tol=float("inf")).corner)
+
+
+def test_certified_matches_a_per_direction_test():
+    """warm_map._certified (grouped products, vectorised tests) keeps exactly the directions whose
+    basis passes the residual test, with gamma = Tm[basis] . d, on a seeded random case."""
+    rng = np.random.default_rng(7)
+    nb, R, dw, n = 9, 12, 6, 400
+    H = rng.normal(size=(nb, R, dw))
+    Tm = rng.normal(size=(nb, dw))
+    label = rng.choice([0, 2, 3, 7, 8], size=n)          # bases 1, 4, 5, 6 unused
+    index = rng.permutation(1000)[:n]
+    D = rng.normal(size=(dw, n))
+    slack = 1.5
+    kg, b, g = warm_map._certified(H, Tm, label, index, D, slack)
+    want = {int(index[j]): (int(label[j]), float(Tm[label[j]] @ D[:, j]))
+            for j in range(n) if (H[label[j]] @ D[:, j]).max() <= slack}
+    assert 0 < len(want) < n
+    got = {int(k): (int(bb), float(gg)) for k, bb, gg in zip(kg, b, g)}
+    assert got.keys() == want.keys()
+    for k, (bb, gg) in got.items():
+        assert bb == want[k][0]
+        assert gg == pytest.approx(want[k][1], rel=1e-12, abs=1e-12)
+    empty = warm_map._certified(H, Tm, label[:0], index[:0], D[:, :0], slack)
+    assert all(len(x) == 0 for x in empty)

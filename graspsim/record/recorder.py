@@ -197,6 +197,10 @@ class Recorder:
         """Log step ``index`` (parameter values ``params``, CSV ``row``, the step's ``last_state()``)."""
         if self.rec is None:
             raise RuntimeError("Recorder.log_step called before begin()")
+        with one_blas_thread():
+            self._log_step(index, params, row, extra)
+
+    def _log_step(self, index: int, params: Mapping[str, float], row: Mapping, extra: Mapping | None) -> None:
         t0 = time.perf_counter()
         rec = self.rec
         self._times = {"step": int(index)}
@@ -243,7 +247,8 @@ class Recorder:
         if self.png is not None and self._png_state is not None:
             from graspsim.record.png import draw_map
 
-            written.append(draw_map(self.png, **self._png_state))
+            with one_blas_thread():
+                written.append(draw_map(self.png, **self._png_state))
         self.end_time_s += time.perf_counter() - t0
         return written
 
@@ -266,8 +271,7 @@ class Recorder:
         edges = s.edges or self._edges
         if self.compute_map and contacts and (r is None or q is None):
             t0 = time.perf_counter()
-            with one_blas_thread():
-                q, r = self._compute(ows, contacts, edges, q, r)
+            q, r = self._compute(ows, contacts, edges, q, r)
             map_s = time.perf_counter() - t0
         measure = float(q.value) if q is not None else float("nan")
         fc = bool(q.force_closure) if q is not None else False

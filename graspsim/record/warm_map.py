@@ -128,13 +128,10 @@ class WarmMap:
         # 1. each direction on its (start) basis: one product per basis over its directions
         done = np.zeros(K, dtype=bool)
         H = M[None] @ T + solver.AGp[None]                      # (nb, R, dw) row residuals, feasible where <= slack
-        for b, ks, Dg in _groups(start, np.arange(K), DT):
-            good = (H[b] @ Dg).max(axis=0) <= slack
-            if good.any():
-                kg = ks[good]
-                gamma[kg] = T[b, m] @ Dg[:, good]
-                act[kg] = bases[b]
-                done[kg] = True
+        kg, b, g = _certified(H, T[:, m], start, np.arange(K), DT, slack)
+        gamma[kg] = g
+        act[kg] = bases[b]
+        done[kg] = True
         todo = np.flatnonzero(~done)
         if todo.size > REPS_ABOVE:
             # 2. a cone whose basis changed moves as a whole, mostly to one neighbouring basis:
@@ -154,15 +151,11 @@ class WarmMap:
                 cand = np.full(len(bases), -1, dtype=np.int64)
                 cand[start[reps[conv]]] = np.where(okn[which], which, -1)
                 c = cand[st]
-                for b, ks, Dg in _groups(c, todo, DT[:, todo]):
-                    if b < 0:
-                        continue
-                    good = (Hn[b] @ Dg).max(axis=0) <= slack
-                    if good.any():
-                        kg = ks[good]
-                        gamma[kg] = Tn[b, m] @ Dg[:, good]
-                        act[kg] = nb_new[b]
-                        done[kg] = True
+                has = c >= 0
+                kg, b, g = _certified(Hn, Tn[:, m], c[has], todo[has], DT[:, todo[has]], slack)
+                gamma[kg] = g
+                act[kg] = nb_new[b]
+                done[kg] = True
                 todo = np.flatnonzero(~done)
         if todo.size:
             # 3. the rest by the vectorised dual simplex from that basis (its first test is the
@@ -260,11 +253,23 @@ def _basis_ids(act: np.ndarray, n_rows: int) -> tuple[np.ndarray, np.ndarray]:
     return uniq, index
 
 
-def _groups(label: np.ndarray, index: np.ndarray, D: np.ndarray):
-    """``(label, index[sel], D[:, sel])`` per distinct label (D's columns copied once, sorted by label)."""
+def _certified(H: np.ndarray, Tm: np.ndarray, label: np.ndarray, index: np.ndarray, D: np.ndarray,
+               slack: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The directions ``D[:, j]`` (``index[j]``) that basis ``label[j]`` certifies: all its row residuals
+    ``H[label[j]] @ d <= slack``. Returns (their indices, their bases, their ``gamma = Tm[label[j]] . d``);
+    one product per basis (residuals and gamma together), the tests vectorised over all directions."""
+    if label.size == 0:
+        return index[:0], label[:0], np.empty(0)
+    HT = np.concatenate([H, Tm[:, None, :]], axis=1)          # (nb, R + 1, dw): residual rows, then gamma
+    R = H.shape[1]
     order = np.argsort(label, kind="stable")
-    lab, idx, Ds = label[order], index[order], D[:, order]
+    lab, Ds = label[order], D[:, order]
     cuts = np.concatenate([[0], np.flatnonzero(np.diff(lab)) + 1, [len(lab)]])
-    for a, b in zip(cuts[:-1], cuts[1:]):
-        if b > a:
-            yield int(lab[a]), idx[a:b], Ds[:, a:b]
+    worst = np.empty(len(lab))
+    gam = np.empty(len(lab))
+    for a, b in zip(cuts[:-1].tolist(), cuts[1:].tolist()):
+        V = HT[lab[a]] @ Ds[:, a:b]
+        worst[a:b] = V[:R].max(axis=0)
+        gam[a:b] = V[R]
+    good = worst <= slack
+    return index[order[good]], lab[good], gam[good]
