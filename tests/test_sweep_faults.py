@@ -345,10 +345,19 @@ def test_sigkill_of_the_main_process_leaves_no_orphan(tmp_path, executor):
     os.kill(proc.pid, signal.SIGKILL)  # only the main process: its children must follow by themselves
     proc.wait(timeout=30)
     try:
-        assert _wait_gone(kids) == []
+        left = _wait_gone(kids, seconds=15.0)
+        assert left == [], [_cmdline(p) for p in left]
     finally:
         for p in _alive(kids):
             os.kill(p, signal.SIGKILL)
+
+
+def _cmdline(pid):
+    """What a left-over process runs (for the failure message)."""
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")[:200]
+    except OSError:
+        return f"{pid} (gone)"
 
 
 @POSIX

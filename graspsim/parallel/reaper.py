@@ -4,10 +4,12 @@ Ray's local instance is a tree of processes (GCS, raylet, agents, workers)
 started by ``ray.init``; after a SIGKILL of the driver, some of them (its
 dashboard and runtime-env agents) outlive it. :class:`Reaper` starts a small
 watcher process that holds the read end of a pipe from the main process and,
-every half second, notes the main process's descendants (pid and start time,
+every 0.2 s, notes the main process's descendants (pid and start time,
 from ``/proc``). When the pipe reaches end of file without a goodbye (the main
 process died, however), it SIGKILLs the descendants it last noted that are
-still the same processes. :meth:`Reaper.close` says goodbye (nothing is
+still the same processes, and everything now below them (a process started after
+the last look, by a noted parent); only a direct child of the main process
+started within those last 0.2 s can escape. :meth:`Reaper.close` says goodbye (nothing is
 killed). Linux only (``/proc``); elsewhere it does nothing.
 """
 
@@ -37,32 +39,43 @@ def table():
         start[pid] = fields[19]
     return kids, start
 
-def descendants():
-    kids, start = table()
-    out, todo = {}, [main]
+def descendants(roots, kids, start):
+    out, todo = {}, list(roots)
     while todo:
         for c in kids.get(todo.pop(), []):
-            if c != me:
+            if c != me and c not in out:
                 out[c] = start.get(c)
                 todo.append(c)
     return out
 
 seen = {}
 while True:
-    ready, _, _ = select.select([sys.stdin], [], [], 0.5)
+    ready, _, _ = select.select([sys.stdin], [], [], 0.2)
     if ready:
         data = os.read(sys.stdin.fileno(), 64)
         if data:
             sys.exit(0)  # goodbye: the main process shut its services down itself
         break
-    seen = descendants() or seen
-_, start = table()
-for pid, t in seen.items():
-    if start.get(pid) == t:
+    kids, start = table()
+    # merge, never replace: a look taken while the main process dies sees only part of its tree
+    seen = {pid: t for pid, t in seen.items() if start.get(pid) == t}
+    seen.update(descendants([main], kids, start))
+# The main process is gone and its children were re-parented: kill what was noted and is still the same
+# process, plus everything now below those (a process started after the last look has a noted parent).
+for _ in range(5):
+    kids, start = table()
+    alive = [pid for pid, t in seen.items() if start.get(pid) == t]
+    doomed = {pid: start.get(pid) for pid in alive}
+    doomed.update(descendants(alive, kids, start))
+    if not doomed:
+        break
+    for pid in doomed:
         try:
             os.kill(pid, signal.SIGKILL)
         except OSError:
             pass
+    seen.update(doomed)
+    select.select([], [], [], 0.1)
 """
 
 
