@@ -78,8 +78,8 @@ def corner_gauges(solver: GaugeSolver, DT: np.ndarray, fc: bool = True, tree: Wr
     optimal basis, so the values are the same to rounding (a point the batch leaves, rare,
     gets its own LP).
 
-    ``bases`` (K, m + 1) int, filled where given (tree route, force closure): the active
-    rows of the optimal basis of each point (-1 where its basis had a fixed column).
+    ``bases`` (K, m + 1) int, filled where given (force closure): the active rows of the
+    optimal basis of each point (-1 where its basis had a fixed column).
     """
     if tree is not None:
         return _corner_gauges_tree(solver, DT, fc, tree, bases)
@@ -108,6 +108,10 @@ def corner_gauges(solver: GaugeSolver, DT: np.ndarray, fc: bool = True, tree: Wr
                 todo = todo[~out]
             continue
         gamma[k] = sol.gamma
+        rows = None
+        if bases is not None and not sol.cols.any():
+            rows = np.flatnonzero(sol.rows)
+            bases[k] = rows
         cert = solver.certifier(sol)
         if cert is None or todo.size == 0:
             continue
@@ -115,6 +119,8 @@ def corner_gauges(solver: GaugeSolver, DT: np.ndarray, fc: bool = True, tree: Wr
         Dt = DT[:, todo]
         ok = (H @ Dt).max(axis=0) <= slack
         gamma[todo[ok]] = T[m] @ Dt[:, ok]
+        if rows is not None:
+            bases[todo[ok]] = rows
         todo = todo[~ok]
     return gamma
 

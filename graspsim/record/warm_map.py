@@ -176,37 +176,9 @@ class WarmMap:
         return gamma, act
 
     def _cold(self, solver: GaugeSolver, DT: np.ndarray, M: np.ndarray, tree) -> tuple[np.ndarray, np.ndarray]:
-        """The plain map's :func:`graspsim.measure.resistibility.corner_gauges`, keeping each direction's basis
-        (without a box hierarchy, for small objects: its plain loop, here)."""
-        K = DT.shape[1]
-        m = solver.m
-        if tree is not None:
-            act = np.full((K, m + 1), -1, dtype=np.int64)
-            return corner_gauges(solver, DT, True, tree, bases=act), act
-        slack = tol.certify * max(1.0, solver.model.scale)
-        gamma = np.full(K, np.nan)
-        act = np.full((K, m + 1), -1, dtype=np.int64)
-        todo = np.random.default_rng(0).permutation(K)
-        while todo.size:
-            k = int(todo[0])
-            sol = solver.solve(DT[:, k], strict=True)
-            todo = todo[1:]
-            gamma[k] = sol.gamma
-            rows = None
-            if isinstance(sol, Solved) and not sol.cols.any():
-                rows = np.flatnonzero(sol.rows)
-                act[k] = rows
-            cert = solver.certifier(sol)
-            if cert is None or todo.size == 0:
-                continue
-            H1, T1 = cert
-            Dt = DT[:, todo]
-            good = (H1 @ Dt).max(axis=0) <= slack
-            gamma[todo[good]] = T1[m] @ Dt[:, good]
-            if rows is not None:
-                act[todo[good]] = rows
-            todo = todo[~good]
-        return gamma, act
+        """The plain map's :func:`graspsim.measure.resistibility.corner_gauges`, keeping each direction's basis."""
+        act = np.full((DT.shape[1], solver.m + 1), -1, dtype=np.int64)
+        return corner_gauges(solver, DT, True, tree, bases=act), act
 
     # ------------------------------------------------------------------ minima
     def _assemble(self, ows, rho: np.ndarray, fc: bool, seconds: float, n_lps: int) -> Resistibility:
