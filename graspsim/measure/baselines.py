@@ -16,6 +16,22 @@ from graspsim.measure.quality import contact_list, drop_negligible, force_scale,
 from graspsim.measure.reference import minkowski_points
 
 
+
+def torque_length(torque_scale, accepted: str = "") -> float:
+    """``torque_scale`` as a positive, finite length [m] (torques are divided by it), or a clear error."""
+    why = f"torque_scale must be a positive length in metres, got {torque_scale!r}" + (f"; {accepted}" if accepted else "")
+    if isinstance(torque_scale, (bool, np.bool_)):
+        raise InvalidTypeError(f"torque_scale must not be a boolean: {why}")
+    if isinstance(torque_scale, (str, bytes)):
+        raise InvalidTypeError(why)
+    try:
+        lam = float(torque_scale)
+    except (TypeError, ValueError) as exc:
+        raise InvalidTypeError(why) from exc
+    if not np.isfinite(lam) or lam <= 0:
+        raise InvalidInputError(why)
+    return lam
+
 def _scaled_points(ows, contacts, edges, torque_scale, surface_tol):
     """The Minkowski points of H<= with forces divided by ``s`` (a power of two), the model and ``s``."""
     contacts = contact_list(contacts)
@@ -27,14 +43,7 @@ def _scaled_points(ows, contacts, edges, torque_scale, surface_tol):
         model = prepare(ows, rest, edges, surface_tol, scaled=True, check=False)
     V = minkowski_points(model)
     if torque_scale is not None:
-        if isinstance(torque_scale, (bool, np.bool_, str, bytes)):
-            raise InvalidTypeError(f"torque_scale must be a positive length in metres, got {torque_scale!r}")
-        try:
-            lam = float(torque_scale)
-        except (TypeError, ValueError) as exc:
-            raise InvalidTypeError(f"torque_scale must be a positive length in metres, got {torque_scale!r}") from exc
-        if not np.isfinite(lam) or lam <= 0:
-            raise InvalidInputError(f"torque_scale must be a positive length in metres, got {torque_scale!r}")
+        lam = torque_length(torque_scale)
         V = V.copy()
         V[:, model.dim :] /= lam
     return V, model, s

@@ -46,6 +46,7 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
 from graspsim.errors import InvalidInputError, InvalidTypeError, SolverError
+from graspsim.measure.baselines import torque_length
 from graspsim.measure.closure import force_closure_of
 from graspsim.measure.contact import as_vector
 from graspsim.measure.forces import ForceModel, force_model
@@ -146,27 +147,7 @@ def _setup(ows_or_origin, contacts, edges, torque_scale, surface_tol, drop: bool
         origin = as_vector(ows_or_origin, "origin")
         rest = drop_negligible(contacts, s) if drop else contacts
         model = force_model(rest, origin, edges)
-    accepted = "accepted: 'max_radius', a positive length in metres, or None"
-    if isinstance(torque_scale, str):
-        if torque_scale != "max_radius":
-            raise InvalidInputError(f"torque_scale must be 'max_radius', got {torque_scale!r}; {accepted}")
-        if not isinstance(ows_or_origin, ObjectWrenchSpace):
-            raise InvalidInputError(
-                "torque_scale='max_radius' needs the object (an ObjectWrenchSpace), not a bare origin; "
-                "give a length in metres instead"
-            )
-        lam = float(np.linalg.norm(ows_or_origin.vertices - origin, axis=1).max())
-    elif torque_scale is None:
-        lam = 1.0
-    else:
-        if isinstance(torque_scale, (bool, np.bool_)):
-            raise InvalidTypeError(f"torque_scale must not be a boolean, got {torque_scale!r}; {accepted}")
-        try:
-            lam = float(torque_scale)
-        except (TypeError, ValueError) as exc:
-            raise InvalidTypeError(f"torque_scale must be a number, got {torque_scale!r}; {accepted}") from exc
-        if not np.isfinite(lam) or lam <= 0:
-            raise InvalidInputError(f"torque_scale must be a positive length in metres, got {torque_scale!r}; {accepted}")
+    lam = _torque_length(ows_or_origin, origin, torque_scale)
     return model, lam, s
 
 
@@ -344,7 +325,7 @@ def ows_epsilon(ows: ObjectWrenchSpace, friction: float, edges: int = 8, torque_
     if mu < 0:
         raise InvalidInputError(f"friction must be >= 0, got {mu}")
     s = 2 if ows.dim == 2 else int(edges)
-    lam = _torque_length(ows, torque_scale)
+    lam = _torque_length(ows, ows.origin, torque_scale)
     key = ("ows_epsilon", mu, s, lam)
     if key in ows._cache:
         return ows._cache[key]
@@ -378,15 +359,22 @@ def ows_epsilon(ows: ObjectWrenchSpace, friction: float, edges: int = 8, torque_
     return value
 
 
-def _torque_length(ows: ObjectWrenchSpace, torque_scale) -> float:
-    if isinstance(torque_scale, str) and torque_scale == "max_radius":
-        return float(np.linalg.norm(ows.vertices - ows.origin, axis=1).max())
+def _torque_length(ows_or_origin, origin, torque_scale) -> float:
+    """The length torques are divided by: ``'max_radius'`` (the object's largest vertex distance from
+    ``origin``; needs the object), ``None`` (1: torques in N m) or a positive length [m]."""
+    accepted = "accepted: 'max_radius', a positive length in metres, or None"
+    if isinstance(torque_scale, str):
+        if torque_scale != "max_radius":
+            raise InvalidInputError(f"torque_scale must be 'max_radius', got {torque_scale!r}; {accepted}")
+        if not isinstance(ows_or_origin, ObjectWrenchSpace):
+            raise InvalidInputError(
+                "torque_scale='max_radius' needs the object (an ObjectWrenchSpace), not a bare origin; "
+                "give a length in metres instead"
+            )
+        return float(np.linalg.norm(ows_or_origin.vertices - origin, axis=1).max())
     if torque_scale is None:
         return 1.0
-    lam = float(torque_scale)
-    if not np.isfinite(lam) or lam <= 0:
-        raise InvalidInputError(f"torque_scale must be 'max_radius', a positive length in metres, or None; got {torque_scale!r}")
-    return lam
+    return torque_length(torque_scale, accepted)
 
 
 def epsilon_ows_normalised(ows: ObjectWrenchSpace, contacts, edges: int = 8, torque_scale="max_radius", *,
