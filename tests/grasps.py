@@ -71,3 +71,17 @@ def grasp_cases(count: int, seed: int = 0):
 U_SHAPE = np.array([(0, 0), (0.06, 0), (0.06, 0.05), (0.045, 0.05), (0.045, 0.015), (0.015, 0.015),
                     (0.015, 0.05), (0, 0.05)], float)
 SQUARE = np.array([(0, 0), (0.04, 0), (0.04, 0.04), (0, 0.04)], float)
+
+
+def physics_box():
+    """The hand-checkable physics case's object: a 10 cm cube with a corner at the origin [m]."""
+    box = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
+    box.apply_translation([0.05, 0.05, 0.05])
+    return box
+
+
+def physics_contacts(mu: float = 0.5):
+    """One fingertip against two on the opposite face of :func:`physics_box` (two alone would
+    leave the turn about the line through them free): force closure, 1 N each."""
+    return [g.Contact([0.0, 0.05, 0.05], [-1, 0, 0], mu, 1.0), g.Contact([0.1, 0.03, 0.05], [1, 0, 0], mu, 1.0),
+            g.Contact([0.1, 0.07, 0.05], [1, 0, 0], mu, 1.0)]

@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from graspsim import Contact, ObjectWrenchSpace, grasp_quality
+from grasps import physics_box, physics_contacts
+
+from graspsim import ObjectWrenchSpace, grasp_quality
 from graspsim.errors import InvalidInputError
 from graspsim.physics import SimSettings, breaking_push, point_finger_scene, push, settle
 from graspsim.physics.patches import surface_patches
@@ -17,16 +19,11 @@ MU = 0.5
 
 
 def _box():
-    box = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
-    box.apply_translation([0.05, 0.05, 0.05])
-    return box
+    return physics_box()
 
 
 def _contacts():
-    # one fingertip against two on the opposite face (two alone would leave the turn
-    # about the line through them free): force closure, 1 N each
-    return [Contact([0.0, 0.05, 0.05], [-1, 0, 0], MU, 1.0), Contact([0.1, 0.03, 0.05], [1, 0, 0], MU, 1.0),
-            Contact([0.1, 0.07, 0.05], [1, 0, 0], MU, 1.0)]
+    return physics_contacts(MU)
 
 
 # the servo point fingers of docs/physics.md

@@ -10,9 +10,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import trimesh
 
-from graspsim import Contact, ObjectWrenchSpace, grasp_quality
+from grasps import physics_box, physics_contacts
+
+from graspsim import ObjectWrenchSpace, grasp_quality
 from graspsim.cli import main
 from graspsim.errors import InvalidInputError
 from graspsim.physics import SimSettings, point_finger_scene, push, settle
@@ -27,14 +28,11 @@ SCEN = Path(__file__).resolve().parents[1] / "scenarios"
 
 
 def _box():
-    box = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
-    box.apply_translation([0.05, 0.05, 0.05])
-    return box
+    return physics_box()
 
 
 def _contacts():
-    return [Contact([0.0, 0.05, 0.05], [-1, 0, 0], MU, 1.0), Contact([0.1, 0.03, 0.05], [1, 0, 0], MU, 1.0),
-            Contact([0.1, 0.07, 0.05], [1, 0, 0], MU, 1.0)]
+    return physics_contacts(MU)
 
 
 @pytest.fixture(scope="module")
