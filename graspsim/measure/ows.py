@@ -254,12 +254,9 @@ class ObjectWrenchSpace:
         face, foot, dist = self.closest_many(p[None, :])
         return int(face[0]), foot[0], self.face_normals[face[0]].copy(), float(dist[0])
 
-    def closest_many(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Nearest surface points to each row of ``points`` (n, dim): (faces, feet, distances).
-
-        Exact: a k-d tree over face centroids narrows the faces to those whose
-        centroid is within (nearest centroid distance + largest face radius).
-        """
+    def face_index(self):
+        """``(k-d tree over face centroids, face ids, their corners, largest face radius)``, built once
+        (degenerate faces left out)."""
         if "tree" not in self._cache:
             from scipy.spatial import cKDTree
 
@@ -268,18 +265,34 @@ class ObjectWrenchSpace:
             cent = corners.mean(axis=1)
             radius = float(np.linalg.norm(corners - cent[:, None], axis=2).max())
             self._cache["tree"] = (cKDTree(cent), ids, corners, radius)
-        tree, ids, corners, radius = self._cache["tree"]
+        return self._cache["tree"]
+
+    def near_faces(self, points: np.ndarray, reach) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Every (point, face) pair whose face centroid lies within ``reach`` (scalar or per point) of
+        the point: ``(owner, candidate, feet, distances)``; ``owner`` indexes ``points``, ``candidate``
+        the ids of :meth:`face_index`, ``feet`` the nearest points of those faces."""
+        tree, _, corners, _ = self.face_index()
         P = np.asarray(points, dtype=float)
-        d0, _ = tree.query(P)
-        cands = tree.query_ball_point(P, d0 + radius + 1e-12)
-        owner = np.concatenate([np.full(len(c), i) for i, c in enumerate(cands)])
+        cands = tree.query_ball_point(P, reach)
+        owner = np.concatenate([np.full(len(c), i, dtype=np.int64) for i, c in enumerate(cands)])
         cand = np.concatenate([np.asarray(c, dtype=np.int64) for c in cands])
         tri = corners[cand]
         if self.dim == 3:
             feet = closest_on_triangles(P[owner], tri)
         else:
             feet = closest_on_segments(P[owner], tri[:, 0], tri[:, 1])
-        dist = np.linalg.norm(feet - P[owner], axis=1)
+        return owner, cand, feet, np.linalg.norm(feet - P[owner], axis=1)
+
+    def closest_many(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Nearest surface points to each row of ``points`` (n, dim): (faces, feet, distances).
+
+        Exact: a k-d tree over face centroids narrows the faces to those whose
+        centroid is within (nearest centroid distance + largest face radius).
+        """
+        P = np.asarray(points, dtype=float)
+        tree, ids, _, radius = self.face_index()
+        d0, _ = tree.query(P)
+        owner, cand, feet, dist = self.near_faces(P, d0 + radius + 1e-12)
         faces = np.empty(len(P), dtype=np.int64)
         best_feet = np.empty_like(P)
         best = np.empty(len(P))

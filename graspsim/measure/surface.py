@@ -30,7 +30,6 @@ from graspsim.errors import (
     InwardNormalError,
     NormalMismatchWarning,
 )
-from graspsim.measure.geometry import closest_on_segments, closest_on_triangles
 from graspsim.measure.tolerances import tol
 
 ACCEPTED_NORMALS = (
@@ -75,18 +74,9 @@ def check_contacts(ows, contacts, surface_tol=None) -> None:
 
 def incident_faces(ows, feet: np.ndarray) -> list[np.ndarray]:
     """For each foot point (n, dim), the faces (non-degenerate) within ``tol.incident * size`` of it."""
-    ows.closest_many(feet[:1])  # builds the face index (cached on the OWS)
-    tree, ids, corners, radius = ows._cache["tree"]
+    _, ids, _, radius = ows.face_index()
     eps = tol.incident * max(ows.size, np.finfo(float).tiny)
-    cands = tree.query_ball_point(feet, radius + eps)
-    owner = np.concatenate([np.full(len(c), i, dtype=np.int64) for c, i in zip(cands, range(len(feet)))])
-    cand = np.concatenate([np.asarray(c, dtype=np.int64) for c in cands])
-    tri = corners[cand]
-    if ows.dim == 3:
-        near = closest_on_triangles(feet[owner], tri)
-    else:
-        near = closest_on_segments(feet[owner], tri[:, 0], tri[:, 1])
-    d = np.linalg.norm(near - feet[owner], axis=1)
+    owner, cand, _, d = ows.near_faces(feet, radius + eps)
     keep = d <= eps
     return [ids[cand[keep & (owner == i)]] for i in range(len(feet))]
 
