@@ -169,25 +169,34 @@ def first_call(mesh_fn, rng, reps=3):
 def big_case(kind: str, queue) -> None:
     """One million-face mesh in its own process: OWS build, first M, M, map, peak RSS.
 
-    The peak RSS is read before the floor is timed (its (N x 27) product alone is 27 x 8 bytes
-    a point); the floor is timed on a tenth of the points and scaled (it is linear in N)."""
+    The peak RSS is read before the map and after it, before the floor is timed (its (N x 27)
+    product alone is 27 x 8 bytes a point); the floor is timed on a tenth of the points and
+    scaled (it is linear in N). Contacts are placed from the OWS's own vertices and face normals
+    (the mesh's ``triangles`` would add a (F, 3, 3) cache to the mesh that only the benchmark uses).
+    As in every earlier run, the first force-closure test builds the contact checks' face index
+    before the first M; it is timed apart (``face index``)."""
     warnings.simplefilter("ignore")
     rng = np.random.default_rng(5)
     mesh = torus(1000, 500) if kind == "torus" else trimesh.creation.icosphere(subdivisions=8, radius=0.05)
     t = time.perf_counter()
     ows = g.ObjectWrenchSpace.from_mesh(mesh)
     t_ows = time.perf_counter() - t
+    t = time.perf_counter()
+    ows.face_index()  # the contact checks' nearest-face index, built by the first check
+    t_index = time.perf_counter() - t
+    V, FV, FN = ows.vertices, ows.face_vertices, ows.face_normals
     css = []
     while len(css) < 3:
         cs = []
         for _ in range(3):
-            f = int(rng.integers(len(mesh.faces)))
-            cs.append(g.Contact(mesh.triangles[f].mean(0), mesh.face_normals[f], 0.5, 1.0))
+            f = int(rng.integers(len(FV)))
+            cs.append(g.Contact(V[FV[f]].mean(0), FN[f], 0.5, 1.0))
         if g.is_force_closure(ows, cs, 8):
             css.append(cs)
     t = time.perf_counter()
     g.grasp_quality(ows, css[0])
     t_first = time.perf_counter() - t
+    rss_m = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     t = time.perf_counter()
     g.resistibility(ows, css[0])
     t_map = time.perf_counter() - t
@@ -203,7 +212,7 @@ def big_case(kind: str, queue) -> None:
         ms.append(tm)
         ratios.append(tm / tf)
     queue.put((len(mesh.faces), len(ows), fl, 1e3 * t_ows, 1e3 * t_first, statistics.median(ms), 1e3 * t_map, rss,
-               statistics.median(ratios)))
+               statistics.median(ratios), rss_m, 1e3 * t_index))
 
 
 def main() -> None:
@@ -252,22 +261,20 @@ def main() -> None:
     mesh = torus()
     mix = [contacts_on(mesh, ows, rng, 3, want_fc=bool(i % 2)) for i in range(args.many)]
     g.grasp_quality_many(ows, mix[:4])
-    qs, singles, tb, t1, tf = [], [], 0.0, 0.0, []
-    for i in range(0, len(mix), 20):  # chunks of 20, each beside a floor run (the load drifts)
-        chunk = mix[i : i + 20]
-        tf.append(fo.once())
-        t = time.perf_counter()
-        qs += g.grasp_quality_many(ows, chunk)
-        tb += time.perf_counter() - t
-        tf.append(fo.once())
-        t = time.perf_counter()
-        singles += [g.grasp_quality(ows, cs) for cs in chunk]
-        t1 += time.perf_counter() - t
-    per, per1, fl2 = 1e3 * tb / len(mix), 1e3 * t1 / len(mix), 1e3 * min(tf)
+    qs = g.grasp_quality_many(ows, mix)
+    singles = [g.grasp_quality(ows, cs) for cs in mix]
     assert all(abs(a.value - b.value) <= 1e-9 * max(abs(a.value), 1e-12) for a, b in zip(qs, singles))
+    # chunks of 20, each run paired with a floor run beside it (the load drifts): minimum of 3
+    # reps of each, ratio per chunk, median over chunks (as the other rows)
+    chunks = [mix[i : i + 20] for i in range(0, len(mix), 20)]
+    ms_b, r_b = fo.paired([lambda ch=ch: g.grasp_quality_many(ows, ch) for ch in chunks])
+    ms_1, r_1 = fo.paired([lambda ch=ch: [g.grasp_quality(ows, cs) for cs in ch] for ch in chunks])
     n_fc = sum(q.force_closure for q in qs)
-    row(f"grasp_quality_many, per grasp ({n_fc} FC / {len(qs) - n_fc} not)", per, fl2, f"{1e3 / per:,.0f} grasps/s")
-    row("same grasps, one grasp_quality call each", per1, fl2, f"{1e3 / per1:,.0f} grasps/s")
+    per, per1 = ms_b / 20, ms_1 / 20
+    print(f"  {f'grasp_quality_many, per grasp ({n_fc} FC / {len(qs) - n_fc} not)':<52s} {per:9.2f} ms   "
+          f"{r_b / 20:6.2f}x floor   {1e3 / per:,.0f} grasps/s", flush=True)
+    print(f"  {'same grasps, one grasp_quality call each':<52s} {per1:9.2f} ms   {r_1 / 20:6.2f}x floor   "
+          f"{1e3 / per1:,.0f} grasps/s", flush=True)
 
     # other shapes
     sph = m_rows("sphere", trimesh.creation.icosphere(subdivisions=5, radius=0.05), rng, args.grasps)
@@ -310,16 +317,17 @@ def big_rows() -> None:
         q = ctx.Queue()
         p = ctx.Process(target=big_case, args=(kind, q))
         p.start()
-        faces, K, bfl, t_ows, t_first, t_m, t_map, rss, m_ratio = q.get()
+        faces, K, bfl, t_ows, t_first, t_m, t_map, rss, m_ratio, rss_m, t_index = q.get()
         p.join()
         print(f"{kind}: {faces} faces, {K} OWS points; floor {bfl:.1f} ms (timed on a tenth, scaled)")
         row("OWS build", t_ows, bfl)
         row("first M (disturbance columns, box hierarchy, M)", t_first, bfl)
         row("OWS build + first M", t_ows + t_first, bfl)
+        row("face index (nearest-face k-d tree of the contact checks)", t_index, bfl)
         print(f"  {'M + fatal spot (force closure, median of 3 grasps)':<52s} {t_m:9.2f} ms   {m_ratio:6.2f}x floor"
               "   (each paired with a floor run)")
         row("full resistibility map", t_map, bfl)
-        print(f"  peak RSS of the whole process (mesh, OWS, caches, map): {rss:.0f} MB")
+        print(f"  peak RSS of the whole process (mesh, OWS, caches, M): {rss_m:.0f} MB; with the map: {rss:.0f} MB")
 
 
 if __name__ == "__main__":

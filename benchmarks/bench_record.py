@@ -7,7 +7,9 @@ sweep, recording, plots), alternating unrecorded / recorded, ``--repeat`` times;
 of the wall time and of the CPU time (user + system, every thread; less sensitive to other
 jobs on a shared machine) and their ratios are printed (the target: recorded <= 1.5 x unrecorded). The OWS cache is
 warmed first, so neither side builds the OWS. Then, in this process, where a recorded step's
-time goes (``Recorder.map_time_s`` / ``log_time_s``), and the sweep's maps plain and warm-started.
+time goes (``Recorder.map_time_s`` / ``log_time_s``, written in this process), what a recording beside
+the sweep waits for at its end (the default where there are two CPUs, :mod:`graspsim.record.recorder`),
+and the sweep's maps plain and warm-started. The CPU line counts the recording child too.
 
     python benchmarks/bench_record.py [--repeat 3] [--skip-validate] [--blas-threads 1]
 """
@@ -66,7 +68,7 @@ def breakdown(out: Path) -> None:
     process (BLAS on one thread, as in the recorder)."""
     from graspsim import resistibility
     from graspsim.record import Recorder, warm_map
-    from graspsim.record.recorder import one_blas_thread
+    from graspsim.record.writer import one_blas_thread
     from graspsim.scenario import load_scenario
     from graspsim.sweep import run_sweep
 
@@ -83,15 +85,23 @@ def breakdown(out: Path) -> None:
 
     warm_map.WarmMap.__call__ = keep
     try:
-        rec = Recorder(out / "in_rec" / "run.rrd", png=out / "in_rec" / "map.png")
+        rec = Recorder(out / "in_rec" / "run.rrd", png=out / "in_rec" / "map.png", background=False)
         run_sweep(sc, out / "in_rec", force=True, progress=False, plots=False, recorder=rec)
     finally:
         warm_map.WarmMap.__call__ = call
     t2 = time.perf_counter()
     n = max(rec.steps, 1)
-    print(f"in-process rook sweep, {plain.steps} steps: unrecorded {t1 - t0:.2f} s; recorded {t2 - t1:.2f} s = "
-          f"map {rec.map_time_s:.2f} s ({1e3 * rec.map_time_s / n:.1f} ms/step) + logging {rec.log_time_s:.2f} s "
-          f"({1e3 * rec.log_time_s / n:.1f} ms/step) + end (flush, PNG) {rec.end_time_s:.2f} s + the sweep")
+    print(f"in-process rook sweep, {plain.steps} steps: unrecorded {t1 - t0:.2f} s; recorded in this process "
+          f"{t2 - t1:.2f} s = map {rec.map_time_s:.2f} s ({1e3 * rec.map_time_s / n:.1f} ms/step) + logging "
+          f"{rec.log_time_s:.2f} s ({1e3 * rec.log_time_s / n:.1f} ms/step) + end (flush, PNG) "
+          f"{rec.end_time_s:.2f} s + the sweep")
+    if background_available():
+        bg = Recorder(out / "in_bg" / "run.rrd", png=out / "in_bg" / "map.png", background=True)
+        t3 = time.perf_counter()
+        run_sweep(sc, out / "in_bg", force=True, progress=False, plots=False, recorder=bg)
+        print(f"  recorded beside the sweep (a child process, the default here): {time.perf_counter() - t3:.2f} s, "
+              f"of which {bg.wait_s:.2f} s waiting at the end for the child (its map {bg.map_time_s:.2f} s, "
+              f"logging {bg.log_time_s:.2f} s)")
     if not grasps:
         return
     fc = sum(resistibility(o, c, edges=e, surface_tol=float("inf")).force_closure for o, c, e in grasps)

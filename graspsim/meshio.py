@@ -48,31 +48,56 @@ def oriented(mesh, label: str = "mesh", stacklevel: int = 2, warn: bool = True):
     silently. Open meshes are returned as they are (their outside is not defined).
     warn : False repairs silently (for a caller that asked for the repair).
     """
-    import warnings
-
     import numpy as np
 
-    from graspsim.errors import WindingRepairedWarning
-    from graspsim.measure.winding import orient_outward
+    from graspsim.measure.winding import edge_pairs
 
-    if len(mesh.faces) == 0 or not mesh.is_watertight:
+    if len(mesh.faces) == 0:
         return mesh
     v = np.asarray(mesh.vertices, dtype=float)
     f = np.asarray(mesh.faces, dtype=np.int64)
-    res = orient_outward(v, f)
-    faces, flipped = res.faces, res.flipped
-    tri = v[faces]
-    volume = float(np.einsum("ij,ij->", tri[:, 0], np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])))
-    if volume < 0:  # inward as a whole (one body, or all of them)
-        faces, flipped = faces[:, ::-1], ~flipped
-    if not flipped.any():
+    pairs = edge_pairs(f, len(v))
+    if not pairs.watertight:
+        return mesh
+    faces, flipped, res = outward_faces(v, f, pairs)
+    if faces is None:
         return mesh
     repaired = make_trimesh(v, faces)
     if not warn or flipped.all():  # asked for, or only inverted as a whole: silently
         return repaired
+    winding_warning(label, res, len(f), flipped, stacklevel + 1)
+    return repaired
+
+
+def outward_faces(v, f, pairs, volume6=None):
+    """The closed mesh ``(v, f)`` wound consistently and outward: ``(faces, flipped, orientation)``,
+    ``(None, None, orientation)`` when ``f`` already is. ``volume6``: six times its signed volume,
+    when the caller has it (used only where no face is flipped to make the winding consistent)."""
+    import numpy as np
+
+    from graspsim.measure.winding import orient_outward
+
+    res = orient_outward(v, f, pairs=pairs)
+    faces, flipped = res.faces, res.flipped
+    if volume6 is None or flipped.any():
+        tri = v[faces]
+        volume6 = float(np.einsum("ij,ij->", tri[:, 0], np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])))
+    if volume6 < 0:  # inward as a whole (one body, or all of them)
+        faces, flipped = faces[:, ::-1], ~flipped
+    if not flipped.any():
+        return None, None, res
+    return np.ascontiguousarray(faces), flipped, res
+
+
+def winding_warning(label, res, n_faces, flipped, stacklevel):
+    """The :class:`~graspsim.errors.WindingRepairedWarning` of a repaired winding."""
+    import warnings
+
+    from graspsim.errors import WindingRepairedWarning
+
     parts = []
     if res.inconsistent:
-        parts.append(f"{res.inconsistent} of {len(f)} faces were wound against their neighbours")
+        parts.append(f"{res.inconsistent} of {n_faces} faces were wound against their neighbours")
     if res.inverted_bodies:
         parts.append(f"{res.inverted_bodies} of {res.bodies} bodies were wound inward")
     warnings.warn(
@@ -81,7 +106,6 @@ def oriented(mesh, label: str = "mesh", stacklevel: int = 2, warn: bool = True):
         WindingRepairedWarning,
         stacklevel=stacklevel + 1,
     )
-    return repaired
 
 
 def as_trimesh(mesh):

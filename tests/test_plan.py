@@ -25,9 +25,9 @@ def dolphin_plans(tmp_path_factory):
     """Two plans of the same seed (one and two workers) and one of another seed, 60 evaluations:
     the 41 sweep steps, then CMA-ES."""
     base = tmp_path_factory.mktemp("plan")
-    a = plan_grasp(DOLPHIN, base / "a", evaluations=60, seed=3, top=3)
-    b = plan_grasp(DOLPHIN, base / "b", evaluations=60, seed=3, workers=2, top=3)
-    c = plan_grasp(DOLPHIN, base / "c", evaluations=60, seed=4, top=3)
+    a = plan_grasp(DOLPHIN, base / "a", evaluations=60, seed=3, confirm=0, top=3)
+    b = plan_grasp(DOLPHIN, base / "b", evaluations=60, seed=3, confirm=0, workers=2, top=3)
+    c = plan_grasp(DOLPHIN, base / "c", evaluations=60, seed=4, confirm=0, top=3)
     return base, a, b, c
 
 
@@ -52,7 +52,7 @@ def test_prefix_of_a_longer_plan(dolphin_plans, tmp_path):
     """A plan stopped after N evaluations is the first N candidates of a longer one (so a
     wall-clock budget that allowed N is reproduced by --evaluations N)."""
     base, a, _, _ = dolphin_plans
-    short = plan_grasp(DOLPHIN, tmp_path / "s", evaluations=47, seed=3)
+    short = plan_grasp(DOLPHIN, tmp_path / "s", evaluations=47, seed=3, confirm=0)
     assert (tmp_path / "s" / "plan.csv").read_text().splitlines() == \
         (base / "a" / "plan.csv").read_text().splitlines()[:48]
     assert short.evaluations == 47
@@ -79,7 +79,7 @@ def test_best_rescored_by_graspsim_run(dolphin_plans, tmp_path):
 def test_infeasible_never_best(tmp_path):
     """On the lion's sweep the largest M is a grasp whose tips cannot touch their targets:
     the plan must not report it (nor any other infeasible candidate) as best."""
-    res = plan_grasp(LION, tmp_path / "lion", evaluations=50, seed=0)
+    res = plan_grasp(LION, tmp_path / "lion", evaluations=50, seed=0, confirm=0)
     infeasible = [c for c in res.candidates if not c["feasible"]]
     assert infeasible and all(c["score"] < INFEASIBLE for c in infeasible)
     measured = [c for c in infeasible if c.get("measure") is not None]
@@ -151,7 +151,7 @@ def test_robust_objective_is_the_worst_m(tmp_path):
     assert abs(row["robust_measure"] - min(plain, row["measure"])) <= 1e-9
     tiny = robust_measure(ev.step.ows, contacts, 1e-9, nominal=row["measure"])
     assert abs(tiny - row["measure"]) <= 1e-6 * max(1.0, abs(row["measure"]))
-    res = plan_grasp(DOLPHIN, tmp_path / "r", evaluations=45, seed=0, robust=2e-3, record=False)
+    res = plan_grasp(DOLPHIN, tmp_path / "r", evaluations=45, seed=0, confirm=0, robust=2e-3, record=False)
     feas = [c for c in res.candidates if c["feasible"]]
     assert feas and all(c["robust_measure"] <= c["measure"] for c in feas)
     assert res.best["robust_measure"] == max(c["robust_measure"] for c in feas)
@@ -160,7 +160,7 @@ def test_robust_objective_is_the_worst_m(tmp_path):
 def test_space_file_bounds_and_fixed(tmp_path):
     (tmp_path / "space.toml").write_text('fixed = ["rot_z"]\n[bounds]\ndistance = [0.09, 0.11]\n')
     bounds, fixed = read_space_file(tmp_path / "space.toml")
-    res = plan_grasp(DOLPHIN, evaluations=30, seed=1, bounds=bounds, fixed=fixed, seed_sweep=False)
+    res = plan_grasp(DOLPHIN, evaluations=30, seed=1, confirm=0, bounds=bounds, fixed=fixed, seed_sweep=False)
     assert "rot_z" not in res.space.names and "distance" in res.space.names
     start = res.space.fixed["rot_z"]
     for c in res.candidates:
@@ -174,11 +174,11 @@ def test_torque_bound_objectives():
     bound is at least 0.95 M, and the candidates cut by it are flagged."""
     from graspsim.plan.evaluate import TORQUE_REQUIRE
 
-    cap = plan_grasp(DOLPHIN, evaluations=50, seed=2, torque_bound="cap", record=False)
+    cap = plan_grasp(DOLPHIN, evaluations=50, seed=2, confirm=0, torque_bound="cap", record=False)
     fc = [c for c in cap.candidates if c["feasible"] and c.get("force_closure")]
     assert fc and all(c["score"] == min(c["measure"], c["torque_bound"]) for c in fc)
     assert any(c["torque_bound"] < c["measure"] for c in fc)  # the bound does bind somewhere
-    req = plan_grasp(DOLPHIN, evaluations=50, seed=2, torque_bound="require", record=False)
+    req = plan_grasp(DOLPHIN, evaluations=50, seed=2, confirm=0, torque_bound="require", record=False)
     for c in req.candidates:
         if c["feasible"] and c.get("force_closure"):
             assert c["torque_bound"] >= TORQUE_REQUIRE * c["measure"]
@@ -188,3 +188,123 @@ def test_torque_bound_objectives():
     assert [c["measure"] for c in req.candidates[:41]] == [c["measure"] for c in cap.candidates[:41]]
     with pytest.raises(InvalidInputError):
         plan_grasp(DOLPHIN, evaluations=1, torque_bound="maybe")
+
+
+# ---------------------------------------------------------------- confirmation in physics
+def _timeless(checks):
+    return [{k: v for k, v in c.items() if k not in ("cpu_s", "wall_s")} for c in checks]
+
+
+def test_decided_search_gives_the_full_answer():
+    """breaking_push(decide=d) answers "ratio >= d" exactly as the full search does, with no more
+    probes (servo point fingers on the box of tests/grasps.py)."""
+    from grasps import physics_box, physics_contacts
+
+    from graspsim import ObjectWrenchSpace, grasp_quality
+    from graspsim.physics import SimSettings, breaking_push, point_finger_scene, settle
+
+    s = SimSettings(controller="servo", kp=2000.0, kv=20.0, density=200.0)
+    box, cs = physics_box(), physics_contacts(0.5)
+    q = grasp_quality(ObjectWrenchSpace.from_mesh(box), cs, edges=64)
+    sim = point_finger_scene(box, cs, s)
+    st = settle(sim, s)
+    full = breaking_push(sim, st, q.fatal.point, q.fatal.force, q.value, s, tol=0.05)
+    assert 0.5 < full.ratio < 1.5
+    for d in (0.3, 0.9, 0.95, full.ratio - 0.03, full.ratio + 0.03, 1.05, 1.2, 2.0):
+        part = breaking_push(sim, st, q.fatal.point, q.fatal.force, q.value, s, tol=0.05, decide=d)
+        assert (part.ratio >= d) == (full.ratio >= d), (d, part.probes, full.probes)
+        assert len(part.probes) <= len(full.probes)
+        assert all(dict(full.probes)[k].held == o.held for k, o in part.probes)  # same verdicts
+    if full.held_09:  # 0.9 held settles "at least 0.3": one probe
+        assert len(breaking_push(sim, st, q.fatal.point, q.fatal.force, q.value, s, decide=0.3).probes) == 1
+
+
+@pytest.fixture(scope="module")
+def confirmed_plans(tmp_path_factory):
+    base = tmp_path_factory.mktemp("confirm")
+    a = plan_grasp(DOLPHIN, base / "a", evaluations=60, seed=3, top=3, confirm=3, record=False)
+    b = plan_grasp(DOLPHIN, base / "b", evaluations=60, seed=3, top=3, confirm=3, record=False)
+    return base, a, b
+
+
+def test_confirmed_best_holds_in_validate(confirmed_plans):
+    """The confirmed best grasp holds 0.9 M in `graspsim validate` (the full check) and the
+    confirmation's answer is validate's; the same seed gives the same plan and confirmations."""
+    base, a, b = confirmed_plans
+    assert a.confirmations and a.best is not None and a.best["confirmed"] is True
+    summary = json.loads((base / "a" / "plan.json").read_text())
+    conf = summary["confirmation"]
+    assert summary["best_scenario"] == "grasp_1.toml" and summary["best_eval"] == a.best["eval"]
+    assert conf["checked"] == len(a.confirmations) and conf["stop"] == "held" and conf["held_eval"] == a.best["eval"]
+    assert all(not c["holds"] for c in conf["checks"][:-1]) and conf["checks"][-1]["holds"]
+    out = base / "val"
+    assert main(["validate", str(base / "a" / "grasp_1.toml"), "--out", str(out), "--no-rrd"]) == 0
+    row = next(csv.DictReader((out / "validate.csv").open()))
+    assert float(row["breaking_push"]) >= 0.9 * float(row["measure"])
+    assert abs(float(row["measure"]) - conf["checks"][-1]["measure_32"]) <= 1e-12
+    # reproducible: the same candidates, the same confirmations, byte-identical plan.csv
+    assert (base / "a" / "plan.csv").read_text() == (base / "b" / "plan.csv").read_text()
+    assert _timeless(a.confirmations) == _timeless(b.confirmations)
+    header = (base / "a" / "plan.csv").read_text().splitlines()[0].split(",")
+    assert "confirmed" in header
+
+
+def test_failed_confirmation_is_never_best(tmp_path, monkeypatch):
+    """With the first two distinct grasps failing their check (a stand-in for the physics), the
+    best is the third, written as grasp_1.toml; the failures are recorded, in score order."""
+    import graspsim.plan.confirm as confirm_mod
+
+    calls = []
+
+    def fake(evaluator, cand, share=0.9, settings=None):
+        calls.append(cand["eval"])
+        return {"eval": cand["eval"], "measure": cand["measure"], "holds": len(calls) > 2, "cpu_s": 0.0,
+                "wall_s": 0.0}
+
+    monkeypatch.setattr(confirm_mod, "confirm", fake)
+    res = plan_grasp(DOLPHIN, tmp_path / "p", evaluations=60, seed=3, top=3, confirm=5, record=False)
+    ranked = sorted((c for c in res.candidates if c["feasible"] and c.get("force_closure")),
+                    key=lambda c: (-c["score"], c["eval"]))
+    looked = [c["eval"] for c in res.confirmations]  # simulated or skipped, in order
+    assert looked[0] == ranked[0]["eval"] and res.best_unconfirmed is ranked[0]
+    assert len(calls) == 3 and [e for e, c in zip(looked, res.confirmations) if "skipped" not in c] == calls
+    scores = [res.candidates[e]["score"] for e in looked]
+    assert scores == sorted(scores, reverse=True)
+    for c in res.confirmations:  # skipped: the joint torques cannot deliver 0.9 M at the fatal spot
+        assert ("skipped" in c) == (c.get("torque_bound", np.inf) < 0.9 * c["measure"])
+    assert res.best["eval"] == calls[2] and res.best["confirmed"] is True
+    assert all(res.candidates[e]["confirmed"] is False for e in calls[:2])
+    summary = json.loads((tmp_path / "p" / "plan.json").read_text())
+    assert summary["best_eval"] == calls[2] and summary["top"][0]["eval"] == calls[2]
+    assert summary["top"][0]["confirmed"] is True
+    assert f"evaluation {calls[2]} " in (tmp_path / "p" / "grasp_1.toml").read_text()
+    rows = {int(r["eval"]): r for r in csv.DictReader((tmp_path / "p" / "plan.csv").open())}
+    assert [rows[e]["confirmed"] for e in calls] == ["0", "0", "1"]
+    # none holds: no best, no best scenario, exit status 1
+    calls.clear()
+    monkeypatch.setattr(confirm_mod, "confirm", lambda ev, c, share=0.9, settings=None: {
+        "eval": c["eval"], "measure": c["measure"], "holds": False, "cpu_s": 0.0, "wall_s": 0.0})
+    assert main(["plan", str(DOLPHIN), "--out", str(tmp_path / "n"), "--evaluations", "45", "--confirm", "2",
+                 "--no-rrd", "--no-progress"]) == 1
+    summary = json.loads((tmp_path / "n" / "plan.json").read_text())
+    assert summary["best_scenario"] is None and summary["best_measure"] is None
+    assert summary["confirmation"]["checked"] == 2 and summary["confirmation"]["stop"] == "count"
+    with pytest.raises(InvalidInputError):
+        plan_grasp(DOLPHIN, evaluations=1, confirm=-1)
+
+
+def test_push_damping_settings():
+    """The fingers' damper during the pushes (graspsim.physics.settings.SimSettings.push_damping):
+    by default the settle's rotational part only, so the hold time is the undamped one."""
+    from graspsim.physics.search import resolving_hold
+    from graspsim.physics.settings import SimSettings
+
+    s = SimSettings()
+    assert s.during_push() == (0.0, s.object_damping[1])
+    assert SimSettings(damp_push=True).during_push() == tuple(s.object_damping)
+    assert s.with_(push_damping=(0.0, 0.0)).during_push() == (0.0, 0.0)
+    assert resolving_hold(0.1, 0.2, s) == resolving_hold(0.1, 0.2, s.with_(push_damping=(0.0, 0.0)))
+    assert resolving_hold(0.1, 0.2, s.with_(push_damping=(5.0, 0.0))) > resolving_hold(0.1, 0.2, s)
+    for bad in ((1.0,), (0.0, -1.0), "x"):
+        with pytest.raises(InvalidInputError, match="push_damping"):
+            SimSettings(push_damping=bad)

@@ -213,3 +213,119 @@ def test_robot_sweep_records_the_posed_arm_and_hand(tmp_path):
         assert t[f"/plots/force/F{i}"]["Scalars:scalars"] == 3
     assert t["/world/object"]["Transform3D:translation"] == 1   # the object stays put: logged once
     assert t["/world/object/mesh"]["Mesh3D:vertex_colors"] == 3
+
+
+# ----------------------------------------------------------------------------- beside the sweep
+def _same_recording(a: Path, b: Path, tmp_path: Path) -> subprocess.CompletedProcess:
+    """``rerun rrd compare --unordered`` of both files after ``rerun rrd optimize`` (chunk boundaries
+    depend on when the columns were sent, not on what they hold)."""
+    opt = []
+    for k, p in enumerate((a, b)):
+        out = tmp_path / f"opt{k}.rrd"
+        with out.open("wb") as fh:
+            subprocess.run([str(rerun_cli()), "rrd", "optimize", str(p)], stdout=fh, check=True, timeout=120)
+        opt.append(out)
+    return subprocess.run([str(rerun_cli()), "rrd", "compare", "--unordered", *map(str, opt)],
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("kind", ["planar", "robot"])
+def test_background_recording_is_the_inline_one(tmp_path, kind):
+    """The writer in a child process beside the sweep records exactly what it records in the sweep's
+    process: the same entities, values and colours (after compaction), the same PNG."""
+    from graspsim.record import Recorder, background_available
+    from graspsim.sweep import run_sweep
+
+    rerun_cli()
+    if not background_available():
+        pytest.skip("no fork or one CPU: recordings are written in the sweep's process")
+    path = small_planar(tmp_path, 4) if kind == "planar" else short_fig15(tmp_path, 0.10, 0.08, 3)
+    sc = load_scenario(path)
+    recs = {}
+    for bg in (False, True):
+        out = tmp_path / f"bg{int(bg)}"
+        recs[bg] = Recorder(out / "run.rrd", background=bg)
+        run_sweep(sc, out, force=True, progress=False, plots=False, recorder=recs[bg])
+    assert recs[True].background and not recs[False].background
+    assert recs[True].steps == recs[False].steps == len(sc.sweep)
+    assert np.array_equal(recs[True].last_colors, recs[False].last_colors)
+    assert (tmp_path / "bg1" / "run.png").read_bytes() == (tmp_path / "bg0" / "run.png").read_bytes()
+    same = _same_recording(tmp_path / "bg0" / "run.rrd", tmp_path / "bg1" / "run.rrd", tmp_path)
+    assert same.returncode == 0, same.stdout[-2000:] + same.stderr[-2000:]
+    # and the comparison can fail: a recording of one step is a different one
+    short = tmp_path / "short"
+    rec = Recorder(short / "one.rrd", background=True)
+    rec.begin(sc)
+    rec.log_step(0, {}, {"measure": 1.0}, None)
+    rec.end()
+    assert _same_recording(tmp_path / "bg0" / "run.rrd", short / "one.rrd", tmp_path).returncode != 0
+
+
+def test_background_writer_error_is_raised_in_the_sweep(tmp_path, monkeypatch):
+    from graspsim.record import Recorder, RecordingError, background_available
+    from graspsim.record.writer import Writer
+    from graspsim.sweep import run_sweep
+
+    if not background_available():
+        pytest.skip("no fork or one CPU")
+
+    def boom(self, *a, **k):
+        raise RuntimeError("writer exploded")
+
+    monkeypatch.setattr(Writer, "log_step", boom)   # the forked child has it too
+    rec = Recorder(tmp_path / "out" / "run.rrd", background=True)
+    with pytest.raises(RecordingError, match="writer exploded"):
+        run_sweep(load_scenario(small_planar(tmp_path, 3)), tmp_path / "out", force=True, progress=False,
+                  plots=False, recorder=rec)
+
+
+def test_background_child_that_dies_is_reported(tmp_path):
+    import os
+    import signal
+
+    from graspsim.record import Recorder, RecordingError, background_available
+
+    if not background_available():
+        pytest.skip("no fork or one CPU")
+    rec = Recorder(tmp_path / "run.rrd", background=True)
+    rec.begin(None)
+    os.kill(rec._proc.pid, signal.SIGKILL)
+    rec._proc.join(10)
+    with pytest.raises(RecordingError, match="died"):
+        rec.log_step(0, {}, {"measure": 1.0}, None)
+    assert rec.end() == []   # nothing left to wait for
+
+
+def test_background_end_keeps_every_step_handed_over(tmp_path):
+    """``end`` right after the last ``log_step`` (as after Ctrl-C, from the runner's ``finally``) still
+    records every step the sweep handed over."""
+    from graspsim.record import Recorder, background_available
+
+    rerun_cli()
+    if not background_available():
+        pytest.skip("no fork or one CPU")
+    rec = Recorder(tmp_path / "run.rrd", background=True)
+    rec.begin(None)
+    for i in range(7):
+        rec.log_step(i, {}, {"measure": float(i)}, None)
+    assert rec.end() == [tmp_path / "run.rrd"]
+    assert verify(tmp_path / "run.rrd").returncode == 0
+    assert chunks(tmp_path / "run.rrd")["/plots/measure"]["Scalars:scalars"] == 7
+
+
+def test_background_refuses_a_state_it_cannot_hand_over(tmp_path):
+    import threading
+
+    from graspsim import Contact, ObjectWrenchSpace
+    from graspsim.record import Recorder, RecordingError, background_available
+
+    if not background_available():
+        pytest.skip("no fork or one CPU")
+    ows = ObjectWrenchSpace.from_polygon([[0, 0], [1, 0], [1, 1], [0, 1]])
+    c = Contact([0.5, 0.0], [0.0, -1.0], 0.5, 1.0)
+    rec = Recorder(tmp_path / "run.rrd", background=True)
+    rec.begin(None)
+    bad = {"ows": ows, "contacts": [c], "skip_geoms": ("object",), "quality": threading.Lock()}
+    with pytest.raises(RecordingError, match="background=False"):
+        rec.log_step(0, {}, {"measure": 1.0}, bad)
+    rec.end()

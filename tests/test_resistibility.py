@@ -132,18 +132,20 @@ def test_batched_tail_equals_the_plain_lp_loop(monkeypatch, seed, edges):
     mod = sys.modules["graspsim.measure.resistibility"]
     ows, cs = _tree_route_case(seed, edges)
     maps = {}
-    for after in (0.0, mod.BATCH_AFTER, 1.0):  # never, the default, at once
-        monkeypatch.setattr(mod, "BATCH_AFTER", after)
+    for after in (0, mod.BATCH_BELOW, 10**9):  # never, the default, at once
+        monkeypatch.setattr(mod, "BATCH_BELOW", after)
         maps[after] = g.resistibility(ows, cs, edges)
-    plain = maps[0.0]
+    monkeypatch.setattr(mod, "BATCH_BLOCK", 97)   # the batch in blocks: the same map
+    maps["blocks"] = g.resistibility(ows, cs, edges)
+    plain = maps[0]
     for after, r in maps.items():
         np.testing.assert_allclose(r.corner, plain.corner, rtol=1e-9, atol=0)
         np.testing.assert_allclose(r.vertex, plain.vertex, rtol=1e-9, atol=0)
         np.testing.assert_allclose(r.face, plain.face, rtol=1e-9, atol=0)
-    assert maps[1.0].n_lps < plain.n_lps  # the batch did solve LPs
+    assert maps[10**9].n_lps < plain.n_lps  # the batch did solve LPs
     sample = np.random.default_rng(seed).choice(len(ows), 150, replace=False)
     ref = rho_lps(force_model(cs, ows.origin, edges), -ows.wrenches[sample])
-    np.testing.assert_allclose(maps[1.0].corner[sample], ref, rtol=1e-9)
+    np.testing.assert_allclose(maps[10**9].corner[sample], ref, rtol=1e-9)
 
 
 def test_batch_dual_simplex_equals_single_lps():
@@ -165,3 +167,38 @@ def test_batch_dual_simplex_equals_single_lps():
     # each basis it ends on is optimal: primal feasible at its direction (the duals were kept >= 0)
     Z = np.linalg.solve(M[act], (-(DT.T @ solver.AGp.T))[np.arange(len(act))[:, None], act][..., None])[..., 0]
     assert np.all(Z @ M.T + DT.T @ solver.AGp.T <= 1e-9)
+
+
+@pytest.mark.parametrize("seed,fingers", [(11, 4), (12, 3), (13, 3)])
+def test_batched_tail_not_force_closure_equals_the_plain_lp_loop(monkeypatch, seed, fingers):
+    """Grasps that are not force closure: the vectorised dual simplex settles the tail too (a point
+    whose LP it proves infeasible by a Farkas ray gets rho = 0); the map equals the plain LP loop's
+    (1e-9, the zeros at the same corners) and the literal LPs on a sample, zeros and non-zeros."""
+    import sys
+
+    mod = sys.modules["graspsim.measure.resistibility"]
+    mesh = trimesh.creation.icosphere(3, 0.05)
+    mesh.apply_scale([1.0, 0.7, 0.5])
+    ows = g.ObjectWrenchSpace.from_mesh(mesh)
+    rng = np.random.default_rng(seed)
+    while True:
+        cs = random_contacts(mesh, rng, fingers, mu=(0.2, 0.6))
+        if not g.is_force_closure(ows, cs, 8):
+            r0 = g.resistibility(ows, cs, 8)
+            if 50 <= np.count_nonzero(r0.corner) < len(ows) and r0.n_lps >= 5:   # some pushes resisted
+                break
+    maps = {}
+    for after in (0, mod.BATCH_BELOW, 10**9):
+        monkeypatch.setattr(mod, "BATCH_BELOW", after)
+        maps[after] = g.resistibility(ows, cs, 8)
+    plain = maps[0]
+    assert not plain.force_closure
+    for r in maps.values():
+        np.testing.assert_array_equal(r.corner == 0, plain.corner == 0)
+        np.testing.assert_allclose(r.corner, plain.corner, rtol=1e-9, atol=0)
+    assert maps[10**9].n_lps <= plain.n_lps
+    nz, z = np.flatnonzero(plain.corner > 0), np.flatnonzero(plain.corner == 0)
+    sample = np.concatenate([rng.choice(nz, min(60, nz.size), replace=False), rng.choice(z, 60, replace=False)])
+    ref = rho_lps(force_model(cs, ows.origin, 8), -ows.wrenches[sample])
+    ref[ref < 1e-9 * sum(c.max_force for c in cs)] = 0.0
+    np.testing.assert_allclose(maps[mod.BATCH_BELOW].corner[sample], ref, rtol=1e-9, atol=0)

@@ -35,6 +35,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="cap: score each grasp by min(M, the joint-torque bound at its fatal spot), the "
                              "reference graspsim validate uses where it binds; require: only grasps whose bound "
                              "there is at least 0.95 M are feasible (default without the option: M alone)")
+    parser.add_argument("--confirm", type=int, default=16, metavar="K",
+                        help="check at most K of the best distinct grasps in physics after the search, best "
+                             "first (graspsim validate's check: does the breaking push reach 0.9 M?); the best "
+                             "grasp is the first that holds, one that fails is never best; a grasp whose "
+                             "joint-torque bound at its fatal spot is below 0.9 M is skipped (default 16; 0: off)")
+    parser.add_argument("--confirm-reserve", type=float, default=None, metavar="SECONDS",
+                        help="with --budget: seconds of the budget kept for the confirmation (default 10 %% "
+                             "of the budget)")
     parser.add_argument("--no-sweep-seeds", action="store_true",
                         help="do not evaluate the scenario's own sweep steps first")
     parser.add_argument("--rrd", action=argparse.BooleanOptionalAction, default=True,
@@ -56,17 +64,30 @@ def run(args: argparse.Namespace) -> int:
                      workers=args.workers, bounds=bounds, fixed=fixed, top=args.top,
                      penetration_tol=1e-3 * args.penetration, seed_sweep=not args.no_sweep_seeds,
                      progress=not args.no_progress, force=args.force, record=args.rrd,
-                     robust=None if args.robust is None else 1e-3 * args.robust, torque_bound=args.torque_bound or False)
+                     robust=None if args.robust is None else 1e-3 * args.robust, torque_bound=args.torque_bound or False,
+                     confirm=args.confirm, confirm_reserve_s=args.confirm_reserve)
     n = res.evaluations
     rate = n / res.wall_s if res.wall_s > 0 else float("nan")
+    checked = sum(1 for c in res.confirmations if "skipped" not in c)
+    skipped = len(res.confirmations) - checked
+    also = f", {skipped} skipped: their joint-torque bound is below 0.9 M" if skipped else ""
     if res.best is None:
-        print(f"{n} candidate(s) in {res.wall_s:.1f} s ({rate:.1f}/s): none feasible -> {args.out}/plan.csv")
+        if res.best_unconfirmed is not None:
+            print(f"{n} candidate(s) in {res.wall_s:.1f} s ({rate:.1f}/s): best feasible M = "
+                  f"{res.best_unconfirmed['measure']:.6g} N, but none of the {checked} grasp(s) checked in physics "
+                  f"holds 0.9 M{also} (stopped: {res.confirm_stop}) -> {args.out}/plan.json")
+        else:
+            print(f"{n} candidate(s) in {res.wall_s:.1f} s ({rate:.1f}/s): none feasible -> {args.out}/plan.csv")
         return 1
     robust = f", worst M over contact errors {res.best['robust_measure']:.6g} N" if args.robust else ""
     if args.torque_bound and "torque_bound" in res.best:
         robust += f", torque bound at the fatal spot {res.best['torque_bound']:.6g} N"
     print(f"{n} candidate(s) in {res.wall_s:.1f} s ({rate:.1f}/s), stopped by {res.stop}: best M = "
           f"{res.best_measure:.6g} N{robust} (evaluation {res.best['eval']}) -> {args.out}/grasp_1.toml")
+    if checked:
+        bu = res.best_unconfirmed
+        print(f"confirmed in physics: holds 0.9 M (after {checked} check(s) of the best distinct grasps{also}"
+              + ("" if bu is res.best else f"; the best feasible M, {bu['measure']:.6g} N, did not hold") + ")")
     sb = res.sweep_best.get("best_feasible_measure") if res.sweep_best else None
     if sb:
         print(f"the scenario's own sweep: best feasible M = {sb:.6g} N; planned / sweep = {res.best_measure / sb:.3f}")

@@ -15,7 +15,7 @@ DESCRIPTION = HELP + (
     "joint-torque limits with the largest friction margin. It assumes the push is known to the controller "
     "(point, direction, magnitude) and senses the object's pose and velocity and the contact points and "
     "normals; while the grasp settles the fingers also hold a small damper from the object's measured "
-    "velocity (5 N s/m, 0.05 N m s/rad; off during the pushes). --controller servo is the naive position-servo hand; both runs the two side by side "
+    "velocity (5 N s/m, 0.05 N m s/rad while the grasp settles; during the pushes only its rotational part, 0.05 N m s/rad). --controller servo is the naive position-servo hand; both runs the two side by side "
     "(columns force_* and servo_*). A push holds under the strict test: the object's motion relative to "
     "the palm from the settled state stays within 0.5 mm and 0.01 rad through ramp and hold. The push is "
     "compared with M, or with the joint-torque bound where it binds (columns bound, reference).")

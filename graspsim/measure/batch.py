@@ -3,10 +3,15 @@
 What a single call spends outside the measure itself is shared here: the object is
 checked once, every contact of every grasp is located on the surface by one nearest-face
 query, the grasp-independent caches (disturbance columns, box hierarchy, the first
-columns of the helping-force LP) are built once, and the rest of the per-grasp work
-is the same arithmetic as :func:`graspsim.measure.quality.grasp_quality`, so the
-values agree with single calls (the tests compare them at 1e-9; in practice they are
-bit for bit the same).
+columns of the helping-force LP) are built once. The set-up is vectorised over the
+grasps: the force models of all plain grasps are built together (every contact at once),
+the grasp matrices of one shape go through one stacked SVD, the interior-force LPs that
+decide force closure run as one vectorised dual simplex over the grasps of one shape
+(each basis then confirmed alone from a fresh inverse), and so does the first round of
+the helping-force LPs of the grasps that are not force closure. The rest is the
+per-grasp arithmetic of :func:`graspsim.measure.quality.grasp_quality`, so the values
+agree with single calls (the tests compare them at 1e-9: a vectorised basis can end on
+another optimal vertex than the single LP's, never at another optimum).
 """
 
 from __future__ import annotations
@@ -18,9 +23,12 @@ import numpy as np
 
 from graspsim.errors import ContactOffSurfaceError, GraspsimError, InvalidInputError, InvalidTypeError
 from graspsim.measure import quality as _q
-from graspsim.measure.negative import NEGATIVE_SETS
+from graspsim.measure.forces import force_models
+from graspsim.measure.gauge import center_bases, gauge_solvers
+from graspsim.measure.negative import NEGATIVE_SETS, helping_bases
 from graspsim.measure.ows import ObjectWrenchSpace
 from graspsim.measure.surface import check_normals, surface_limit
+from graspsim.measure.tolerances import tol
 
 
 def grasp_quality_many(
@@ -37,7 +45,8 @@ def grasp_quality_many(
     ows : the object's :class:`ObjectWrenchSpace`. grasps : a sequence of grasps, each a
     sequence of :class:`Contact` (grasps may have different numbers of contacts).
     edges, negative, surface_tol, load : as in :func:`graspsim.grasp_quality`, the same for
-    every grasp. Each result equals ``grasp_quality(ows, grasp, edges, ...)``; its
+    every grasp. Each result equals ``grasp_quality(ows, grasp, edges, ...)`` to 1e-9 (the
+    vectorised LPs may end on another optimal vertex, never at another optimum); its
     ``time_s`` is that grasp's own computation plus an equal share of the shared work.
     A bad grasp raises the error a single call would, its message prefixed by
     ``grasp <index>:`` (0-based; contacts are checked for every grasp before any is scored).
@@ -63,11 +72,40 @@ def grasp_quality_many(
     _check_surface(ows, grasps, surface_tol)
     _q.disturbances_t(ows)
     _q.wrench_tree(ows)
-    shared = (time.perf_counter() - t0) / len(grasps)
     if w is not None:  # the loaded route (the same steps as grasp_quality's)
+        shared = (time.perf_counter() - t0) / len(grasps)
         return [_prefixed(g, _one_loaded, near, cs, edges, negative, surface_tol, shared, w)
                 for g, cs in enumerate(grasps)]
-    return [_prefixed(g, _one, ows, cs, edges, negative, surface_tol, shared) for g, cs in enumerate(grasps)]
+    # the steps of grasp_quality, each for every grasp at once where it can be: forces scaled by a
+    # power of two, negligible fingers left out (with the single call's warning), then the force
+    # models (vectorised over all contacts) and the grasp matrices' SVDs (stacked)
+    scales, rests, dropped = [], [], []
+    for g, cs in enumerate(grasps):
+        sc = _q.force_scale(cs)
+        if sc != 1.0:
+            cs = _q.scaled_contacts(cs, sc)
+        small = bool(_q.negligible(cs))
+        rest = _prefixed(g, _q.drop_negligible, cs, sc) if small else cs
+        _prefixed(g, _q.check_grasp_size, rest, edges)
+        scales.append(sc)
+        rests.append(rest)
+        dropped.append(small)
+    solvers = gauge_solvers(force_models(rests, ows.origin, edges))
+    # force closure of every grasp: the interior-force LPs of one shape vectorised, each then
+    # confirmed (or finished) alone from the basis found
+    starts = center_bases(solvers)
+    centers = [_prefixed(g, sv.center, st) if sv.full_rank else None
+               for g, (sv, st) in enumerate(zip(solvers, starts))]
+    nfc = [g for g, (sv, c) in enumerate(zip(solvers, centers))
+           if c is None or not c[0] > tol.zero * sv.model.scale]
+    helping = [None] * len(grasps)
+    if negative == "w1":  # the first round of the helping-force LPs, vectorised likewise
+        DT, tree = _q.disturbances_t(ows), _q.wrench_tree(ows)
+        for g, b in zip(nfc, helping_bases([solvers[g].model for g in nfc], DT, tree)):
+            helping[g] = b
+    shared = (time.perf_counter() - t0) / len(grasps)
+    return [_prefixed(g, _one, ows, solver, negative, shared, sc, small, c, hb)
+            for g, (solver, sc, small, c, hb) in enumerate(zip(solvers, scales, dropped, centers, helping))]
 
 
 def _prefixed(g: int, fn, *args):
@@ -110,16 +148,13 @@ def _check_surface(ows: ObjectWrenchSpace, grasps: list, surface_tol) -> None:
         _prefixed(g, check_normals, ows, cs, faces[a:b], feet[a:b])
 
 
-def _one(ows, contacts, edges, negative, surface_tol, shared) -> _q.Quality:
-    """``grasp_quality`` of one grasp whose contacts are already checked: the same steps and arithmetic."""
+def _one(ows, solver, negative, shared, s, small, center, helping_start) -> _q.Quality:
+    """``grasp_quality`` of one grasp from its solver (contacts checked, forces divided by ``s``,
+    negligible fingers left out where ``small``), its interior-force LP ``center`` solved and the
+    first basis of its helping-force LP (or None): the same steps and arithmetic."""
     t0 = time.perf_counter() - shared
-    s = _q.force_scale(contacts)
-    if s != 1.0:
-        contacts = _q.scaled_contacts(contacts, s)
-    if not _q.negligible(contacts):
-        return _q._unscale(_q._quality(ows, contacts, edges, negative, surface_tol, t0, check=False), s)
-    q = _q._quality(ows, _q.drop_negligible(contacts, s), edges, negative, surface_tol, t0, check=False)
-    if not q.force_closure and negative == "w1":
+    q = _q.measured(ows, solver.model, solver, negative, t0, center, helping_start)
+    if small and not q.force_closure and negative == "w1":
         q = _q.Quality(value=0.0, force_closure=False, fatal=None, helping=(), helping_total=0.0, rho_min=0.0,
                        time_s=time.perf_counter() - t0, n_lps=q.n_lps, negative=negative,
                        extra={"helping_index": np.zeros(0, dtype=np.int64), "helping_rho": np.zeros(0)})

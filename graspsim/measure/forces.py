@@ -173,8 +173,7 @@ class ForceModel:
         return np.stack([B @ x[s] for B, s in zip(self.bases, self.blocks)])
 
 
-def force_model(contacts, origin: np.ndarray, edges: int = 8) -> ForceModel:
-    """Build the :class:`ForceModel` of ``contacts`` about ``origin``."""
+def _checked(contacts, origin: np.ndarray) -> list:
     contacts = list(contacts)
     if not contacts:
         raise InvalidInputError("a grasp needs at least one contact")
@@ -187,6 +186,114 @@ def force_model(contacts, origin: np.ndarray, edges: int = 8) -> ForceModel:
             f"all contacts and the object must be {dim}D; got contacts of dims "
             f"{[c.dim for c in contacts]} and an object of dim {origin.shape[0]}"
         )
+    return contacts
+
+
+def plain(contacts) -> bool:
+    """Whether every contact is a point contact with friction (no torsion, no force set): the
+    grasps :func:`force_models` builds for many at once."""
+    return all(c.friction > 0 and c.force_set is None and not c.torsion for c in contacts)
+
+
+def force_models(grasps, origin: np.ndarray, edges: int = 8) -> list[ForceModel]:
+    """The :class:`ForceModel` of every grasp (each a sequence of contacts), equal to
+    :func:`force_model` of each; the plain ones (:func:`plain`) are built together, vectorised
+    over all their contacts (grasps with the same number of contacts in one block)."""
+    grasps = [_checked(cs, origin) for cs in grasps]
+    out: list = [None] * len(grasps)
+    groups: dict = {}
+    for g, cs in enumerate(grasps):
+        if plain(cs):
+            groups.setdefault(len(cs), []).append(g)
+        else:
+            out[g] = force_model(cs, origin, edges)
+    for n, idx in groups.items():
+        for g, model in zip(idx, _plain_models([grasps[g] for g in idx], n, origin, edges)):
+            out[g] = model
+    return out
+
+
+def _plain_models(grasps, n: int, origin: np.ndarray, edges: int) -> list[ForceModel]:
+    """:func:`force_model` of ``grasps`` of ``n`` plain contacts each (same rows and arithmetic)."""
+    dim = len(origin)
+    s = check_edges(edges) if dim == 3 else 2
+    B = len(grasps)
+    cs = [c for g in grasps for c in g]
+    N = np.array([c.normal for c in cs])  # (B n, dim)
+    P = np.array([c.point for c in cs], dtype=float) - origin
+    mu = np.array([c.friction for c in cs])
+    F = np.array([c.max_force for c in cs])
+    k = len(cs)
+    if dim == 3:
+        a = np.argmin(np.abs(N), axis=1)  # first index on ties
+        E = np.zeros((k, 3))
+        E[np.arange(k), a] = 1.0
+        t1 = _cross_rows(N, E)
+        t1 = t1 / np.sqrt((t1 * t1).sum(axis=1))[:, None]
+        t2 = _cross_rows(N, t1)
+        phi = 2.0 * np.pi * (np.arange(s) + 0.5) / s
+        m = np.cos(phi)[None, :, None] * t1[:, None, :] + np.sin(phi)[None, :, None] * t2[:, None, :]
+        sides = m + (mu * np.cos(np.pi / s))[:, None, None] * N[:, None, :]  # (k, s, 3)
+        th = 2.0 * np.pi * np.arange(s) / s
+        tang = np.cos(th)[None, :, None] * t1[:, None, :] + np.sin(th)[None, :, None] * t2[:, None, :]
+        edge = F[:, None, None] * (-N[:, None, :] + mu[:, None, None] * tang)  # (k, s, 3)
+        W = np.zeros((k, 6, 3))
+        W[:, 0, 0] = W[:, 1, 1] = W[:, 2, 2] = 1.0
+        W[:, 3, 1], W[:, 3, 2] = -P[:, 2], P[:, 1]
+        W[:, 4, 0], W[:, 4, 2] = P[:, 2], -P[:, 0]
+        W[:, 5, 0], W[:, 5, 1] = -P[:, 1], P[:, 0]
+    else:
+        t = np.stack([-N[:, 1], N[:, 0]], axis=1)
+        sides = np.stack([t + mu[:, None] * N, -t + mu[:, None] * N], axis=1)
+        edge = F[:, None, None] * np.stack([-N + mu[:, None] * t, -N - mu[:, None] * t], axis=1)
+        W = np.zeros((k, 3, 2))
+        W[:, 0, 0] = W[:, 1, 1] = 1.0
+        W[:, 2, 0], W[:, 2, 1] = -P[:, 1], P[:, 0]
+    sides = sides / np.linalg.norm(sides, axis=2, keepdims=True)
+    rows = np.concatenate([sides, -N[:, None, :]], axis=1)  # (k, s + 1, dim): sides, then the cap
+    prims = edge @ np.swapaxes(W, 1, 2)  # (k, s, dw)
+    dw = W.shape[1]
+    r1 = s + 1
+    Ab = np.zeros((B, n, r1, n, dim))
+    rb = rows.reshape(B, n, r1, dim)
+    for i in range(n):
+        Ab[:, i, :, i, :] = rb[:, i]
+    Ab = Ab.reshape(B, n * r1, n * dim)
+    bb = np.zeros((B, n, r1))
+    bb[:, :, -1] = F.reshape(B, n)
+    bb = bb.reshape(B, n * r1)
+    side = np.ones(n * r1, dtype=bool)
+    side[r1 - 1 :: r1] = False
+    Eb = np.zeros((B, n, n, dim))
+    for i in range(n):
+        Eb[:, i, i, :] = -N.reshape(B, n, dim)[:, i]
+    Eb = Eb.reshape(B, n, n * dim)
+    Gb = np.swapaxes(W.reshape(B, n, dw, dim), 1, 2).reshape(B, dw, n * dim)
+    blocks = tuple(slice(dim * i, dim * (i + 1)) for i in range(n))
+    eye = np.eye(dim)
+    bases = (eye,) * n
+    Wp = prims.reshape(B, n, s, dw)
+    Fb = F.reshape(B, n)
+    return [ForceModel(dim=dim, dw=dw, G=Gb[g], A=Ab[g], b=bb[g], side=side.copy(), effort=Eb[g],
+                       blocks=blocks, bases=bases, primitives=tuple(Wp[g]), max_forces=Fb[g].copy(),
+                       polytopes=(False,) * n)
+            for g in range(B)]
+
+
+def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
+
+
+def force_model(contacts, origin: np.ndarray, edges: int = 8, *, vectorised: bool = True) -> ForceModel:
+    """Build the :class:`ForceModel` of ``contacts`` about ``origin``.
+
+    vectorised : plain grasps (:func:`plain`) are built with all contacts at once (the same rows;
+    False runs the per-contact loop every grasp can take, which the tests compare it with)."""
+    contacts = _checked(contacts, origin)
+    dim = contacts[0].dim
+    if vectorised and plain(contacts):
+        return _plain_models([contacts], len(contacts), origin, edges)[0]
     s = check_edges(edges) if dim == 3 else 2
     dw = wrench_dim(dim)
     G_cols, row_blocks, blocks, bases, prims = [], [], [], [], []

@@ -28,7 +28,7 @@ import numpy as np
 
 from graspsim.errors import SolverError
 from graspsim.measure.forces import ForceModel
-from graspsim.measure.lp import INF, LinearProgram
+from graspsim.measure.lp import INF, LinearProgram, dual_simplex, dual_simplex_many
 from graspsim.measure.tolerances import tol
 
 
@@ -39,15 +39,62 @@ class Solved:
     gamma: float
     rows: np.ndarray  # nonbasic (active) row mask
     cols: np.ndarray  # nonbasic column mask
+    active: np.ndarray | None = None  # the active rows in basis order, with
+    inverse: np.ndarray | None = None  # inv(M[active]) (from the dual simplex)
+
+
+#: the far box on the internal force of the numpy interior-force LP, in units of 1 / max |C_:i|
+_BOX = 1e6
+#: most pivots of the numpy interior-force LP (then HiGHS)
+_CENTER_PIVOTS = 300
+
+
+def gauge_solvers(models) -> list["GaugeSolver"]:
+    """A :class:`GaugeSolver` for each force model, the grasp matrices of one shape decomposed by one
+    stacked SVD (each matrix as ``np.linalg.svd`` does it alone: the same LAPACK call)."""
+    out: list = [None] * len(models)
+    groups: dict = {}
+    for i, m in enumerate(models):
+        groups.setdefault(m.G.shape, []).append(i)
+    for idx in groups.values():
+        U, S, Vt = np.linalg.svd(np.stack([models[i].G for i in idx]))
+        for j, i in enumerate(idx):
+            out[i] = GaugeSolver(models[i], svd=(U[j], S[j], Vt[j]))
+    return out
+
+
+def center_bases(solvers) -> list:
+    """For each full-rank solver, the final basis of its numpy interior-force LP found for all of one
+    shape at once (:func:`graspsim.measure.lp.dual_simplex_many`), or None (``center`` then starts
+    from the first basis). ``solver.center(start=basis)`` confirms it from a fresh inverse."""
+    out: list = [None] * len(solvers)
+    groups: dict = {}
+    for i, sv in enumerate(solvers):
+        if sv.full_rank and sv.m > 0:
+            groups.setdefault(sv.C.shape, []).append(i)
+    for (R, m), idx in groups.items():
+        if len(idx) < 2:
+            continue
+        rows = [solvers[i]._center_rows() for i in idx]
+        M = np.stack([r[0] for r in rows])
+        h = np.stack([r[1] for r in rows])
+        start = np.stack([r[2] for r in rows])
+        eps = np.array([r[3] for r in rows])
+        act, conv = dual_simplex_many(M, h, m, -1.0, start, eps, _CENTER_PIVOTS)
+        for j, i in enumerate(idx):
+            if conv[j]:
+                out[i] = act[j]
+    return out
 
 
 class GaugeSolver:
     """Exact ``gamma(d)`` for many wrench directions ``d`` of one force-closure grasp."""
 
-    def __init__(self, model: ForceModel, load: np.ndarray | None = None):
+    def __init__(self, model: ForceModel, load: np.ndarray | None = None, svd=None):
+        """svd : ``np.linalg.svd(model.G)`` when computed already (e.g. for many grasps at once)."""
         self.model = model
         G = model.G
-        U, S, Vt = np.linalg.svd(G)
+        U, S, Vt = np.linalg.svd(G) if svd is None else svd
         r = int(np.sum(S > tol.rank * S[0])) if S.size else 0
         self.rank = r
         self.full_rank = r == model.dw
@@ -68,18 +115,25 @@ class GaugeSolver:
         self._c = np.zeros(self.m + 1)
         self._c[self.m] = 1.0
         self._active = None  # active rows of the last optimal basis (warm start)
+        self._inverse = None  # inv(M[_active]) where known
 
     # ------------------------------------------------------------ interior
-    def center(self) -> tuple[float, np.ndarray]:
+    def center(self, start: np.ndarray | None = None) -> tuple[float, np.ndarray]:
         """Largest uniform slack ``s`` with ``C y + s <= b``, and that ``y``.
 
         ``s > 0`` (with full rank) is exactly force closure: an internal force strictly
         inside every pyramid and below every cap. Rows of ``A`` are unit, so ``s`` is a
-        force margin in newtons.
+        force margin in newtons. Solved in numpy (:meth:`_center_dual`), from ``start`` (a basis
+        :func:`center_bases` found) when given, else from its first basis; HiGHS where that fails.
         """
         R, m = self.C.shape
         if m == 0:
             return float(np.min(self.b)), np.zeros(0)
+        found = None if start is None else self._center_dual(start)
+        if found is None:
+            found = self._center_dual()
+        if found is not None:
+            return found
         c = np.zeros(m + 1)
         c[m] = 1.0
         A = np.hstack([self.C, np.ones((R, 1))])
@@ -97,9 +151,52 @@ class GaugeSolver:
             self._active = np.flatnonzero(rows)
         return float(z[m]), z[:m]
 
+    def _center_rows(self):
+        """Rows, right-hand side and first basis of the numpy interior-force LP (see :meth:`_center_dual`)."""
+        R, m = self.C.shape
+        b = self.b
+        scale = np.abs(self.C).max(axis=0)
+        scale[scale == 0] = 1.0
+        M = np.zeros((R + 1 + m, m + 1))
+        M[:R, :m] = self.C
+        M[:R, m] = 1.0
+        M[R, m] = 1.0
+        M[R + 1 + np.arange(m), np.arange(m)] = scale
+        h = np.concatenate([b, [float(b.max())], np.full(m, _BOX)])
+        start = np.concatenate([[R], R + 1 + np.arange(m)])
+        return M, h, start, 1e-12 * max(1.0, float(np.abs(b).max()))
+
+    def _center_dual(self, start: np.ndarray | None = None) -> tuple[float, np.ndarray] | None:
+        """The interior-force LP by the dual simplex in numpy (no HiGHS model to build).
+
+        Rows of ``z = (y, s)``: ``C y + s <= b``; ``s <= max b`` (the bound HiGHS gets as a
+        column bound); a far box ``|y_i| c_i <= _BOX`` that makes the first basis (the bound
+        on ``s`` and one box row per ``y_i``: duals 1 and 0) dual feasible. None where the box
+        binds with a nonzero dual at the end, or a basis is singular, or the pivots run out:
+        the caller solves it with HiGHS.
+        """
+        R, m = self.C.shape
+        M, h, first, eps = self._center_rows()
+        out = dual_simplex(M, h, m, -1.0, first if start is None else start, eps, _CENTER_PIVOTS)
+        if out is None or out[0] != "optimal":
+            return None
+        _, active, z, mu, _ = out
+        boxed = active > R
+        if (mu[boxed] > 1e-12).any():
+            return None  # the box binds: a farther interior force may do better (HiGHS decides)
+        if self._active is None and not (active >= R).any():
+            # its duals satisfy C^T lam = 0 with lam >= 0 on these rows: a dual-feasible
+            # start for the gauge LPs (checked by the dual simplex; HiGHS if it is not)
+            self._active = np.sort(active)
+        return float(z[m]), z[:m]
+
     # ------------------------------------------------------------ exact LP
-    def solve(self, d: np.ndarray, strict: bool = True) -> "Solved | np.ndarray | None":
+    def solve(self, d: np.ndarray, strict: bool = True, start=None) -> "Solved | np.ndarray | None":
         """Exact ``gamma(d)`` for one direction by the (1 + m)-variable LP.
+
+        start : the active rows of an optimal basis found before (a dual-feasible start for
+        the dual simplex), or ``(rows, their inverse)`` as a :class:`Solved` gives them;
+        default the last one.
 
         With ``strict=False`` (grasps that are not force closure), a ``d`` that no
         positive multiple of the grasp can produce (``rho(d) = 0``) returns instead a
@@ -108,8 +205,8 @@ class GaugeSolver:
         """
         R, m = self.C.shape
         g = self.AGp @ d
-        if self._active is not None:
-            out = self._dual_simplex(-g)
+        if start is not None or self._active is not None:
+            out = self._dual_simplex(-g, start=start)
             if out is not None:
                 self.n_lps += 1
                 if isinstance(out, Solved) or not strict:
@@ -134,47 +231,34 @@ class GaugeSolver:
         t = float(z[m])
         rows, cols = self._lp.basis()
         if not cols.any() and rows.sum() == m + 1:
-            self._active = np.flatnonzero(rows)  # a warm start for the next direction
+            self._active, self._inverse = np.flatnonzero(rows), None  # a warm start for the next direction
         return Solved(gamma=t, rows=rows, cols=cols)
 
-    def _dual_simplex(self, h: np.ndarray, max_pivots: int = 60):
-        """``min t  s.t.  M z <= h`` by the dual simplex from the last optimal basis.
+    def _dual_simplex(self, h: np.ndarray, max_pivots: int = 60, start: np.ndarray | None = None):
+        """``min t  s.t.  M z <= h`` by the dual simplex (:func:`graspsim.measure.lp.dual_simplex`)
+        from the last optimal basis, or ``start``.
 
-        Costs do not depend on ``d``, so the last optimal basis is dual feasible for
-        every right-hand side: only primal feasibility is restored, usually in a few
-        pivots. Returns a :class:`Solved`, a Farkas certificate (``rho = 0``), or None
-        (singular basis or too many pivots: the caller falls back to HiGHS).
+        Costs do not depend on ``d``, so any optimal basis is dual feasible for every
+        right-hand side: only primal feasibility is restored, usually in a few pivots.
+        Returns a :class:`Solved`, a Farkas certificate (``rho = 0``), or None (singular
+        basis or too many pivots: the caller falls back to HiGHS).
         """
-        M, c = self._M, self._c
-        active = self._active.copy()
+        M = self._M
         eps = 1e-12 * max(1.0, float(np.abs(h).max()))
-        for _ in range(max_pivots):
-            try:
-                Binv = np.linalg.inv(M[active])
-            except np.linalg.LinAlgError:
-                return None
-            z = Binv @ h[active]
-            mu = -(c @ Binv)  # duals of the active rows, >= 0
-            if mu.min() < -1e-9:
-                return None
-            r = M @ z - h
-            q = int(np.argmax(r))
-            if r[q] <= eps:
-                self._active = active
-                R, m1 = M.shape
-                rows = np.zeros(R, dtype=bool)
-                rows[active] = True
-                return Solved(gamma=float(z[-1]), rows=rows, cols=np.zeros(m1, dtype=bool))
-            w = M[q] @ Binv
-            pos = w > 1e-12 * np.abs(w).max()
-            if not pos.any():
-                ray = np.zeros(M.shape[0])
-                ray[q] = 1.0
-                ray[active] = np.maximum(-w, 0.0)
-                return ray  # Farkas: M^T ray = 0, h . ray = -r_q < 0
-            i = int(np.flatnonzero(pos)[np.argmin(mu[pos] / w[pos])])
-            active[i] = q
-        return None
+        inverse = None
+        if start is None:
+            start, inverse = self._active, self._inverse
+        elif isinstance(start, tuple):
+            start, inverse = start
+        out = dual_simplex(M, h, self.m, 1.0, start, eps, max_pivots, inverse)
+        if out is None or out[0] == "infeasible":
+            return None if out is None else out[1]
+        _, active, z, _, inverse = out
+        self._active, self._inverse = active, inverse
+        R, m1 = M.shape
+        rows = np.zeros(R, dtype=bool)
+        rows[active] = True
+        return Solved(gamma=float(z[-1]), rows=rows, cols=np.zeros(m1, dtype=bool), active=active, inverse=inverse)
 
     def _farkas(self, g: np.ndarray) -> np.ndarray | None:
         ok, has, ray = self._lp.h.getDualRay()
@@ -196,11 +280,14 @@ class GaugeSolver:
         """From an optimal basis: ``(H, T)`` with basic solution ``z(d) = T d`` and row
         residuals ``H d`` (feasible where all ``<= 0``); None where the basis is singular."""
         R, m = self.C.shape
-        M = np.hstack([self.C, -self.b[:, None]])  # rows of the LP
+        M = self._M  # rows of the LP
         act = np.flatnonzero(sol.rows)
         fixed = np.flatnonzero(sol.cols)
         if len(act) + len(fixed) != m + 1:
             return None
+        if sol.inverse is not None:  # the basis inverse of the dual simplex: z(d) = inv @ (-A G+ d)[active]
+            T = -(sol.inverse @ self.AGp[sol.active])
+            return M @ T + self.AGp, T
         K = np.zeros((m + 1, m + 1))
         K[: len(act)] = M[act]
         for i, j in enumerate(fixed):

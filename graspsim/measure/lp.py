@@ -159,6 +159,114 @@ class LinearProgram:
         return rows, cols
 
 
+def dual_simplex(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, active: np.ndarray,
+                 eps: float, max_pivots: int = 60, inverse: np.ndarray | None = None):
+    """``min sign * z[cost_row]  s.t.  M z <= h`` by the dual simplex from a dual-feasible basis.
+
+    M : (R, n) dense rows, h : (R,); active : the n rows of the start basis, whose duals
+    ``mu = -sign * inv(M[active])[cost_row]`` must be >= 0 (costs never change, so an optimal
+    basis of an LP with the same rows is one for any right-hand side). Each pivot brings in the
+    most violated row (residual above ``eps``) and takes out the active row of least dual
+    ratio; the basis inverse is updated by the row-replacement (Sherman-Morrison) formula and
+    the basis that ends is checked again from a fresh inverse, so a result is what a plain
+    inverse of that basis gives. ``inverse``: ``inv(M[active])`` when known (a basis that ended
+    here before). Returns ``("optimal", active, z, mu, inv(M[active]))``, ``("infeasible", ray)``
+    (a Farkas ray: ``ray >= 0``, ``M^T ray = 0``, ``h . ray < 0``), or None (a singular or
+    not dual-feasible basis, or more than ``max_pivots`` pivots).
+    """
+    active = np.array(active, dtype=np.int64)
+    Binv = inverse
+    fresh = True
+    for _ in range(max_pivots):
+        if Binv is None:
+            try:
+                Binv = np.linalg.inv(M[active])
+            except np.linalg.LinAlgError:
+                return None
+            fresh = True
+        z = Binv @ h[active]
+        mu = -sign * Binv[cost_row]  # duals of the active rows, >= 0
+        if mu.min() < -1e-9:
+            if fresh:
+                return None
+            Binv = None  # the updated inverse drifted: check this basis from a fresh one
+            continue
+        r = M @ z - h
+        q = int(np.argmax(r))
+        if r[q] <= eps:
+            if not fresh:
+                Binv = None  # confirm the optimum from a fresh inverse
+                continue
+            return "optimal", active, z, mu, Binv
+        w = M[q] @ Binv
+        pos = w > 1e-12 * np.abs(w).max()
+        if not pos.any():
+            if not fresh:
+                Binv = None
+                continue
+            ray = np.zeros(M.shape[0])
+            ray[q] = 1.0
+            ray[active] = np.maximum(-w, 0.0)
+            return "infeasible", ray
+        i = int(np.flatnonzero(pos)[np.argmin(mu[pos] / w[pos])])
+        active[i] = q
+        # row i of the basis becomes M[q]: inv' = inv - inv[:, i] (w - e_i) / w_i
+        col = Binv[:, i] / w[i]
+        w[i] -= 1.0
+        Binv = Binv - np.outer(col, w)
+        fresh = False
+    return None
+
+
+def dual_simplex_many(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, active: np.ndarray,
+                      eps: np.ndarray, max_pivots: int = 60):
+    """:func:`dual_simplex` for many LPs of one shape at once, vectorised over them.
+
+    M : (B, R, n), h : (B, R), active : (B, n) start bases, eps : (B,). The same pivot rule as
+    :func:`dual_simplex`, one pivot of every unfinished LP per step. Returns (active (B, n),
+    converged (B,) bool): converged where the basis ended optimal (primal feasible within
+    ``eps`` from its updated inverse); the caller takes those bases through
+    :func:`dual_simplex` again, which confirms them from a fresh inverse in no pivot (or
+    continues where the updated inverse drifted), so every result is a single LP's result.
+    """
+    B, R, n = M.shape
+    act = np.array(active, dtype=np.int64)
+    conv = np.zeros(B, dtype=bool)
+    try:
+        Binv = np.linalg.inv(np.take_along_axis(M, act[:, :, None], axis=1))
+    except np.linalg.LinAlgError:
+        return act, conv
+    live = np.arange(B)
+    for it in range(max_pivots + 1):
+        if live.size == 0:
+            break
+        Ml, hl, Al, Bl = M[live], h[live], act[live], Binv
+        mu = -sign * Bl[:, cost_row, :]
+        ok = mu.min(axis=1) >= -1e-9
+        z = np.einsum("bij,bj->bi", Bl, np.take_along_axis(hl, Al, axis=1))
+        r = np.einsum("brj,bj->br", Ml, z) - hl
+        q = np.argmax(r, axis=1)
+        done = ok & (r[np.arange(live.size), q] <= eps[live])
+        conv[live[done]] = True
+        go = ok & ~done
+        if it == max_pivots or not go.any():
+            break
+        live, q, mu, Bl, Al, Ml = live[go], q[go], mu[go], Bl[go], Al[go], Ml[go]
+        w = np.einsum("bj,bji->bi", Ml[np.arange(live.size), q], Bl)
+        pos = w > 1e-12 * np.abs(w).max(axis=1, keepdims=True)
+        has = pos.any(axis=1)  # none: infeasible, left to the single route
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out = np.argmin(np.where(pos, mu / w, np.inf), axis=1)
+        live, q, w, out, Bl, Al = live[has], q[has], w[has], out[has], Bl[has], Al[has]
+        rows = np.arange(live.size)
+        Al[rows, out] = q
+        act[live] = Al
+        col = Bl[rows, :, out] / w[rows, out][:, None]
+        w[rows, out] -= 1.0
+        Binv = Bl - col[:, :, None] * w[:, None, :]
+    return act, conv
+
+
 def _csc(A: np.ndarray):
     nz = A != 0
     counts = nz.sum(axis=0)

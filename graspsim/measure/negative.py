@@ -14,7 +14,7 @@ import numpy as np
 
 from graspsim.errors import InvalidMeshError, InvalidInputError
 from graspsim.measure.forces import ForceModel
-from graspsim.measure.lp import INF, LinearProgram
+from graspsim.measure.lp import INF, LinearProgram, dual_simplex, dual_simplex_many
 from graspsim.measure.tree import WrenchTree
 
 NEGATIVE_SETS = ("w1", "full")
@@ -42,7 +42,8 @@ def initial_columns(DT: np.ndarray) -> np.ndarray:
 
 
 def helping_force(model: ForceModel, DT: np.ndarray, negative: str = "w1",
-                  tree: WrenchTree | None = None, load: np.ndarray | None = None) -> tuple[float, np.ndarray, np.ndarray, int]:
+                  tree: WrenchTree | None = None, load: np.ndarray | None = None,
+                  start: np.ndarray | None = None) -> tuple[float, np.ndarray, np.ndarray, int]:
     """Least total helping force.
 
     DT : (dw, K) disturbance wrenches ``-z_k`` as columns. Returns ``(total, ks, rho, n_lps)``:
@@ -52,7 +53,14 @@ def helping_force(model: ForceModel, DT: np.ndarray, negative: str = "w1",
     tree : the OWS's box hierarchy (over the columns of ``DT``), if any: its leaf boxes
     price whole leaves at once (a leaf whose box has no reduced cost below the threshold
     holds no point that has), and it keeps the first columns, which do not depend on the grasp.
+    W1 without a load, every finger a pyramid: solved through its dual in numpy
+    (:func:`_helping_dual`; ``start`` a first basis from :func:`helping_bases`), HiGHS otherwise
+    or where that route gives up.
     """
+    if negative == "w1" and load is None and not any(model.polytopes) and _conv_w1(model):
+        found = _helping_dual(model, DT, tree, start)
+        if found is not None:
+            return found
     dw, p = model.G.shape
     K = DT.shape[1]
     E, e = effort_rows(model, negative)
@@ -61,12 +69,7 @@ def helping_force(model: ForceModel, DT: np.ndarray, negative: str = "w1",
         # under a load: sum rho_k d_k - w = G x with x in H<= (each finger 0..F_i), docs/measure.md "Loads"
         As, bs, E, e = model.A, model.b, E[:0], e[:0]
     ns, ne = As.shape[0], E.shape[0]
-    if tree is None:
-        S = initial_columns(DT)
-    else:
-        if "initial" not in tree.memo:
-            tree.memo["initial"] = initial_columns(DT)
-        S = tree.memo["initial"]
+    S = _first_columns(DT, tree)
     big = 1e3
     nrow = dw + ns + ne
     # columns: x (free) | artificials (+,-) for the equilibrium rows | rho_S
@@ -114,6 +117,128 @@ def helping_force(model: ForceModel, DT: np.ndarray, negative: str = "w1",
     return float(rho.sum()), ks[nz], rho[nz], n_lps
 
 
+def _conv_w1(model: ForceModel) -> bool:
+    """Whether W1 is exactly the hull of the primitive wrenches: every finger a friction pyramid
+    (its primitives the edges at full normal force) or frictionless (one primitive)."""
+    return all(len(P) == 1 or B.shape[1] == model.dim for P, B in zip(model.primitives, model.bases)) and \
+        model.A.shape[0] == sum(len(P) + 1 if len(P) > 1 else 2 for P in model.primitives)
+
+
+#: the box ``|pi_i| max_k |d_k,i| <= _BOX`` that makes the first basis of the dual route
+_BOX = 1e4
+#: most dual simplex pivots in one pricing round, and most rounds, of the dual route
+_PIVOTS, _ROUNDS = 200, 200
+
+
+def _first_columns(DT: np.ndarray, tree: WrenchTree | None) -> np.ndarray:
+    if tree is None:
+        return initial_columns(DT)
+    if "initial" not in tree.memo:
+        tree.memo["initial"] = initial_columns(DT)
+    return tree.memo["initial"]
+
+
+def _dual_rows(model: ForceModel, DT: np.ndarray, tree: WrenchTree | None):
+    """Rows ``M z <= h`` of the dual route over the first columns, its first basis and tolerance."""
+    dw = DT.shape[0]
+    W = np.vstack(model.primitives)  # (P, dw)
+    P = len(W)
+    if tree is not None and "dual_scale" in tree.memo:
+        scale = tree.memo["dual_scale"]
+    else:
+        scale = np.abs(DT).max(axis=1)
+        scale[scale == 0] = 1.0
+        if tree is not None:
+            tree.memo["dual_scale"] = scale
+    S = _first_columns(DT, tree)
+    # rows of z = (pi, s): primitives (-w_j, 1) <= 0; box (+-e_i scale_i, 0) <= _BOX; points (d_k, 0) <= 1
+    M = np.zeros((P + 2 * dw + len(S), dw + 1))
+    M[:P, :dw] = -W
+    M[:P, dw] = 1.0
+    M[P + np.arange(dw), np.arange(dw)] = scale
+    M[P + dw + np.arange(dw), np.arange(dw)] = -scale
+    M[P + 2 * dw :, :dw] = DT[:, S].T
+    h = np.concatenate([np.zeros(P), np.full(2 * dw, _BOX), np.ones(len(S))])
+    w0 = W[0]
+    # dual feasible: 1 * (-w0, 1) + sum_i |w0_i| / scale_i * (sign(w0_i) e_i scale_i, 0) = (0, 1)
+    start = np.concatenate([[0], P + np.where(w0 >= 0, np.arange(dw), dw + np.arange(dw))])
+    return M, h, start, 1e-12 * max(1.0, float(np.abs(W).max()))
+
+
+def helping_bases(models, DT: np.ndarray, tree: WrenchTree | None) -> list:
+    """For each force model the dual route takes (W1, no load), the optimal basis of its first round
+    (over the first columns), found for all models of one shape at once
+    (:func:`graspsim.measure.lp.dual_simplex_many`); None where it did not end there. Passed as
+    ``helping_force(..., start=basis)``, which confirms it from a fresh inverse."""
+    out: list = [None] * len(models)
+    groups: dict = {}
+    for i, m in enumerate(models):
+        if not any(m.polytopes) and _conv_w1(m):
+            groups.setdefault(sum(len(P) for P in m.primitives), []).append(i)
+    for idx in groups.values():
+        if len(idx) < 2:
+            continue
+        rows = [_dual_rows(models[i], DT, tree) for i in idx]
+        act, conv = dual_simplex_many(np.stack([r[0] for r in rows]), np.stack([r[1] for r in rows]),
+                                      DT.shape[0], -1.0, np.stack([r[2] for r in rows]),
+                                      np.array([r[3] for r in rows]), _PIVOTS)
+        for j, i in enumerate(idx):
+            if conv[j]:
+                out[i] = act[j]
+    return out
+
+
+def _helping_dual(model: ForceModel, DT: np.ndarray, tree: WrenchTree | None, start=None):
+    """The W1 helping-force LP through its dual, by the dual simplex with cutting planes.
+
+    ``max s  s.t.  s <= pi . w_j`` (every primitive wrench: W1 is their hull) ``and pi . d_k <= 1``
+    (every OWS point), whose optimum is the least total helping push (LP duality with
+    ``min sum rho_k  s.t.  sum rho_k d_k in W1``); the ``rho_k`` are the duals of the active
+    point rows. The point rows enter as cuts: those that the current ``pi`` violates by more
+    than 1e-12 (the pricing of the primal column generation, through the leaf boxes), then
+    the dual simplex restores feasibility from the last basis (adding rows keeps it dual
+    feasible). The first basis is one primitive row and a far box on ``pi`` (or ``start``,
+    from :func:`helping_bases`); a box row that binds at the end (no helping force balances
+    the grasp), a singular basis or a pivot limit returns None (the caller solves the primal
+    with HiGHS). Returns ``(total, ks, rho, n_lps)`` as :func:`helping_force`."""
+    dw = DT.shape[0]
+    M, hh, first, eps = _dual_rows(model, DT, tree)
+    P = len(hh) - 2 * dw - len(_first_columns(DT, tree))
+    S = _first_columns(DT, tree)
+    K = DT.shape[1]
+    in_set = np.zeros(K, dtype=bool)
+    in_set[S] = True
+    cols = list(S)
+    active = first if start is None else start
+    for n_lps in range(1, _ROUNDS + 1):
+        out = dual_simplex(M, hh, dw, -1.0, active, eps, _PIVOTS)
+        if out is None and n_lps == 1 and start is not None:
+            active = first
+            out = dual_simplex(M, hh, dw, -1.0, active, eps, _PIVOTS)
+        if out is None or out[0] != "optimal":
+            return None
+        _, active, z, mu, _ = out
+        new = _priced(z[:dw], DT, in_set, tree)
+        if new.size == 0:
+            break
+        M = np.vstack([M, np.hstack([DT[:, new].T, np.zeros((len(new), 1))])])
+        hh = np.concatenate([hh, np.ones(len(new))])
+        cols.extend(new.tolist())
+        in_set[new] = True
+    else:
+        return None
+    boxed = (active >= P) & (active < P + 2 * dw)
+    if (mu[boxed] > 0).any():
+        return None  # the box binds: pi is unbounded over the OWS points (no balancing push)
+    pts = active >= P + 2 * dw
+    ks = np.asarray(cols)[active[pts] - P - 2 * dw]
+    rho = mu[pts]
+    order = np.argsort(ks, kind="stable")
+    ks, rho = ks[order], rho[order]
+    nz = rho > 0
+    return float(z[dw]), ks[nz], rho[nz], n_lps
+
+
 def _priced(pi: np.ndarray, DT: np.ndarray, in_set: np.ndarray, tree: WrenchTree | None) -> np.ndarray:
     """OWS points outside the set whose reduced cost ``1 - pi . d`` is below ``-1e-12``, most negative first
     (at most ``_ADD_PER_ROUND``)."""
@@ -121,13 +246,13 @@ def _priced(pi: np.ndarray, DT: np.ndarray, in_set: np.ndarray, tree: WrenchTree
         idx = None
         rc = 1.0 - pi @ DT
     else:
-        # a leaf's box bounds pi . d from above; a margin covers the rounding of both sides
-        if "reach_t" not in tree.memo:
-            tree.memo["reach_t"] = np.abs(tree.centers_t) + tree.halves_t
-        a = np.abs(pi)
-        ub = pi @ tree.centers_t + a @ tree.halves_t
-        slack = 1e-10 * (a @ tree.memo["reach_t"])
-        live = np.flatnonzero(ub + slack > 1.0 + 1e-12)
+        # a leaf's box bounds pi . d from above, pi . c + |pi| . h; a margin 1e-10 |pi| . (|c| + h)
+        # covers the rounding of both sides: one product with the half-widths widened by it
+        if "price_boxes" not in tree.memo:
+            reach = np.abs(tree.centers_t) + tree.halves_t
+            tree.memo["price_boxes"] = np.ascontiguousarray(np.vstack([tree.centers_t, tree.halves_t + 1e-10 * reach]))
+        ub = np.concatenate([pi, np.abs(pi)]) @ tree.memo["price_boxes"]
+        live = np.flatnonzero(ub > 1.0 + 1e-12)
         if live.size == 0:
             return live
         if 4 * live.size > ub.size:  # most leaves are candidates: one product over all points is cheaper
@@ -138,8 +263,10 @@ def _priced(pi: np.ndarray, DT: np.ndarray, in_set: np.ndarray, tree: WrenchTree
             rc = 1.0 - pi @ DT[:, idx]
     rc[in_set if idx is None else in_set[idx]] = np.inf
     new = np.flatnonzero(rc < -1e-12)
+    if new.size > _ADD_PER_ROUND:  # the most negative ones (the rest enter later, if at all)
+        new = new[np.argpartition(rc[new], _ADD_PER_ROUND - 1)[:_ADD_PER_ROUND]]
     if new.size:
-        new = new[np.argsort(rc[new], kind="stable")[:_ADD_PER_ROUND]]
+        new = new[np.argsort(rc[new], kind="stable")]
     return new if idx is None else idx[new]
 
 

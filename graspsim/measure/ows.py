@@ -35,7 +35,11 @@ MAX_COORDINATE = 1e50
 MIN_EXTENT = 1e-50
 
 
-@dataclass(frozen=True, eq=False)
+#: faces per slab of the vectorised OWS build (bounds its temporaries, keeps them in cache)
+_SLAB = 1 << 17
+
+
+@dataclass(frozen=True, eq=False, init=False)
 class ObjectWrenchSpace:
     """The OWS of one object about one torque origin.
 
@@ -49,12 +53,15 @@ class ObjectWrenchSpace:
       face_normals : (F, dim) outward unit normals (zero rows for skipped faces).
       skipped_faces : indices of degenerate faces that got no point.
       closed : whether the surface is closed (watertight mesh, or any polygon).
+
+    The builders store the wrenches once, as the disturbance columns ``-z`` (dw, K) the
+    measure reads (:meth:`disturbances_t`); ``points``, ``directions`` and ``wrenches`` are
+    derived from them, the vertices and the face normals when first read (the same
+    numbers, bit for bit, as built directly), so a caller that never reads them holds no
+    copy of them. Given to the constructor (a stored OWS), they are kept as given.
     """
 
     origin: np.ndarray
-    points: np.ndarray
-    directions: np.ndarray
-    wrenches: np.ndarray
     faces: np.ndarray
     corner_vertex: np.ndarray
     vertices: np.ndarray
@@ -67,6 +74,74 @@ class ObjectWrenchSpace:
     build_time_s: float = 0.0
     _cache: dict = field(default_factory=dict, repr=False)
 
+    def __init__(self, origin, points=None, directions=None, wrenches=None, faces=None, corner_vertex=None,
+                 vertices=None, face_vertices=None, face_normals=None, mode="exact", skipped_faces=None,
+                 closed=True, mesh=None, build_time_s=0.0, disturbances_t=None):
+        if wrenches is None and disturbances_t is None:
+            raise InvalidInputError("an ObjectWrenchSpace needs its wrenches (or their disturbance columns)")
+        put = object.__setattr__
+        for name, value in (("origin", origin), ("faces", faces), ("corner_vertex", corner_vertex),
+                            ("vertices", vertices), ("face_vertices", face_vertices),
+                            ("face_normals", face_normals), ("mode", mode), ("skipped_faces", skipped_faces),
+                            ("closed", closed), ("mesh", mesh), ("build_time_s", build_time_s), ("_cache", {})):
+            put(self, name, value)
+        for name, value in (("points", points), ("directions", directions), ("wrenches", wrenches),
+                            ("DT", disturbances_t)):
+            if value is not None:
+                self._cache[name] = value
+        # points and directions derived from the faces (not given as stored arrays)
+        self._cache["derived"] = points is None and directions is None
+
+    @property
+    def points(self) -> np.ndarray:
+        if "points" not in self._cache:
+            if self.mode == "exact":
+                pts = np.take(self.vertices, self.corner_vertex, axis=0)
+            else:
+                pts = self.vertices[self.face_vertices[self.faces]].mean(axis=1)
+            self._cache["points"] = _frozen(pts)
+        return self._cache["points"]
+
+    @property
+    def directions(self) -> np.ndarray:
+        if "directions" not in self._cache:
+            out = np.empty((len(self), self.dim))
+            if "DT" in self._cache:  # its first rows are the normals of the points' faces
+                np.negative(self._cache["DT"][: self.dim].T, out=out)
+            else:
+                np.negative(self.face_normals[self.faces], out=out)
+            self._cache["directions"] = _frozen(out)
+        return self._cache["directions"]
+
+    def point(self, k: int) -> np.ndarray:
+        """OWS point ``k`` [m], a copy (without building :attr:`points`)."""
+        if "points" in self._cache:
+            return self._cache["points"][k].copy()
+        if self.mode == "exact":
+            return self.vertices[self.corner_vertex[k]].copy()
+        return self.vertices[self.face_vertices[self.faces[k]]].mean(axis=0)
+
+    def direction(self, k: int) -> np.ndarray:
+        """The unit push ``u = -n`` of OWS point ``k``, a copy (without building :attr:`directions`)."""
+        if "directions" in self._cache:
+            return self._cache["directions"][k].copy()
+        return np.negative(self.face_normals[self.faces[k]])
+
+    @property
+    def wrenches(self) -> np.ndarray:
+        if "wrenches" not in self._cache:
+            DT = self._cache["DT"]
+            out = np.empty(DT.shape[::-1])
+            np.negative(DT.T, out=out)
+            self._cache["wrenches"] = _frozen(out)
+        return self._cache["wrenches"]
+
+    def disturbances_t(self) -> np.ndarray:
+        """The disturbance wrenches ``-z_k`` as columns, (dw, K) C-contiguous, read-only (one copy, kept)."""
+        if "DT" not in self._cache:
+            self._cache["DT"] = _frozen(np.ascontiguousarray(-self.wrenches.T))
+        return self._cache["DT"]
+
     # ---------------------------------------------------------------- builders
     @classmethod
     def from_mesh(cls, mesh, origin=None, points: str = "exact") -> "ObjectWrenchSpace":
@@ -77,10 +152,16 @@ class ObjectWrenchSpace:
             volume, or, where the mesh is not a closed volume, the area-weighted
             centroid of the surface (documented fallback).
         points : ``"exact"`` (face corners, default) or ``"centroid"`` (eq. 7).
+
+        Vectorised throughout: the closedness and winding checks come from one sort of the
+        half-edges (:func:`~graspsim.measure.winding.edge_pairs`), the face normals, areas,
+        volume and centre of mass from one pass over slabs of faces, the disturbance columns
+        from another.
         """
         t0 = time.perf_counter()
         _check_mode(points)
-        from graspsim.meshio import as_trimesh  # trimesh lives behind one module
+        from graspsim.meshio import as_trimesh, make_trimesh, merged_copy
+        from graspsim.measure.winding import edge_pairs
 
         tm = as_trimesh(mesh)
         v = np.asarray(tm.vertices, dtype=float)
@@ -94,11 +175,25 @@ class ObjectWrenchSpace:
         if not np.all(np.isfinite(v)):
             raise NonFiniteError("mesh has non-finite vertex coordinates")
         _check_extent(v, "mesh")
-        tm, v, f = _oriented(tm, v, f)
-        tri = v[f]
-        cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        dblarea = np.linalg.norm(cross, axis=1)
+        pairs = edge_pairs(f, len(v))
+        if not pairs.watertight:
+            # a triangle soup (a closed surface whose vertices are not shared) is merged first
+            m = merged_copy(tm)
+            if len(m.faces):
+                mv, mf = np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int64)
+                mp = edge_pairs(mf, len(mv))
+                if mp.watertight:
+                    tm, v, f, pairs = m, mv, mf, mp
+        closed = pairs.watertight
         diag = float(np.linalg.norm(v.max(0) - v.min(0))) or 1.0
+        normals, dblarea, volume6, corner_sums, vol6 = _face_pass(v, f)
+        if closed:
+            faces = _oriented(v, f, pairs, volume6)
+            if faces is not None:  # repaired or inverted: the faces' quantities again
+                f = faces
+                tm = make_trimesh(v, f)
+                normals, dblarea, volume6, corner_sums, vol6 = _face_pass(v, f)
+        del pairs
         good = dblarea > tol.degenerate * diag * diag
         if not np.any(good):
             raise InvalidMeshError(f"all {len(f)} faces of the mesh have zero area")
@@ -109,14 +204,10 @@ class ObjectWrenchSpace:
                 DegenerateFacesWarning,
                 stacklevel=2,
             )
-        normals = np.zeros_like(cross)
-        normals[good] = cross[good] / dblarea[good, None]
-        closed = bool(tm.is_watertight)
-        # signed volume from the divergence theorem: negative means inward winding
-        volume = float(np.einsum("ij,ij->", tri[:, 0], cross)) / 6.0
-        if closed and volume < 0:
-            normals = -normals
-            volume = -volume
+        normals[~good] = 0.0
+        # signed volume from the divergence theorem: negative means inward winding (a closed
+        # mesh is oriented outward above, so only an open one can be negative here)
+        volume = volume6 / 6.0
         if not closed:
             warnings.warn(
                 "mesh is not a closed surface: the OWS may not contain 0 in its interior, "
@@ -127,18 +218,17 @@ class ObjectWrenchSpace:
         if origin is None:
             if closed and volume > 0:
                 # centre of mass of the solid: tetrahedra from the origin
-                centroids = tri.sum(axis=1) / 4.0
-                vol6 = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))
                 if np.sum(vol6) < 0:
                     vol6 = -vol6
-                o = (centroids * vol6[:, None]).sum(0) / vol6.sum()
+                o = (corner_sums / 4.0 * vol6[:, None]).sum(0) / vol6.sum()
             else:
                 w = dblarea[good]
-                o = (tri[good].mean(axis=1) * w[:, None]).sum(0) / w.sum()
+                o = (corner_sums[good] / 3.0 * w[:, None]).sum(0) / w.sum()
         else:
             o = as_vector(origin, "origin", (3,))
+        del corner_sums, vol6
         idx = np.flatnonzero(good)
-        return cls._build(o, v, f, tri, normals, idx, points, skipped, closed, tm, t0)
+        return cls._build(o, v, f, normals, idx, points, skipped, closed, tm, t0)
 
     @classmethod
     def from_polygon(cls, xy, origin=None, points: str = "exact") -> "ObjectWrenchSpace":
@@ -190,30 +280,25 @@ class ObjectWrenchSpace:
             o = o / (3.0 * area2)
         else:
             o = as_vector(origin, "origin", (2,))
-        tri = v[f]
         idx = np.flatnonzero(good)
-        return cls._build(o, v, f, tri, normals, idx, points, skipped, True, None, t0)
+        return cls._build(o, v, f, normals, idx, points, skipped, True, None, t0)
 
     @classmethod
-    def _build(cls, o, v, f, tri, normals, idx, mode, skipped, closed, mesh, t0):
-        nc = f.shape[1]
+    def _build(cls, o, v, f, normals, idx, mode, skipped, closed, mesh, t0):
         if mode == "exact":
-            pts = tri[idx].reshape(-1, v.shape[1])
-            faces = np.repeat(idx, nc)
-            corner_vertex = f[idx].reshape(-1)
+            faces = np.repeat(idx, f.shape[1])
+            # every face used (the usual case): a view of the read-only faces, no copy
+            corner_vertex = f.reshape(-1) if len(idx) == len(f) else f[idx].reshape(-1)
         else:
-            pts = tri[idx].mean(axis=1)
             faces = idx
             corner_vertex = np.full(len(idx), -1, dtype=np.int64)
-        u = -normals[faces]
-        z = wrenches(pts, u, o)
-        arrays = [o, pts, u, z, faces, corner_vertex, v, f, normals, skipped]
-        for a in arrays:
+        DT = _disturbances(o, v, f, normals, idx, mode)
+        for a in (o, faces, corner_vertex, v, f, normals, skipped):
             a.setflags(write=False)
         return cls(
-            origin=o, points=pts, directions=u, wrenches=z, faces=faces, corner_vertex=corner_vertex,
-            vertices=v, face_vertices=f, face_normals=normals, mode=mode, skipped_faces=skipped,
-            closed=closed, mesh=mesh, build_time_s=time.perf_counter() - t0,
+            origin=o, faces=faces, corner_vertex=corner_vertex, vertices=v, face_vertices=f, face_normals=normals,
+            mode=mode, skipped_faces=skipped, closed=closed, mesh=mesh, build_time_s=time.perf_counter() - t0,
+            disturbances_t=DT,
         )
 
     # ---------------------------------------------------------------- queries
@@ -233,14 +318,27 @@ class ObjectWrenchSpace:
         return self.vertices if self.dim == 2 else None
 
     def __len__(self) -> int:
-        return int(self.points.shape[0])
+        return int(self.faces.shape[0])
 
     def with_origin(self, origin) -> "ObjectWrenchSpace":
         """The same object's OWS about another torque origin."""
         o = as_vector(origin, "origin", (self.dim,))
+        o.setflags(write=False)
+        if self._cache["derived"]:
+            # built here: the points follow from the faces (a stored OWS keeps its own arrays)
+            used = self.faces[:: self.face_vertices.shape[1]] if self.mode == "exact" else self.faces
+            DT = _disturbances(o, self.vertices, self.face_vertices, self.face_normals, used, self.mode)
+            moved = ObjectWrenchSpace(
+                origin=o, faces=self.faces, corner_vertex=self.corner_vertex, vertices=self.vertices,
+                face_vertices=self.face_vertices, face_normals=self.face_normals, mode=self.mode,
+                skipped_faces=self.skipped_faces, closed=self.closed, mesh=self.mesh, disturbances_t=DT,
+            )
+            for name in ("points", "directions"):  # shared where already derived (origin independent)
+                if name in self._cache:
+                    moved._cache[name] = self._cache[name]
+            return moved
         z = wrenches(self.points, self.directions, o)
         z.setflags(write=False)
-        o.setflags(write=False)
         return ObjectWrenchSpace(
             origin=o, points=self.points, directions=self.directions, wrenches=z, faces=self.faces,
             corner_vertex=self.corner_vertex, vertices=self.vertices, face_vertices=self.face_vertices,
@@ -255,28 +353,41 @@ class ObjectWrenchSpace:
         return int(face[0]), foot[0], self.face_normals[face[0]].copy(), float(dist[0])
 
     def face_index(self):
-        """``(k-d tree over face centroids, face ids, their corners, largest face radius)``, built once
-        (degenerate faces left out)."""
+        """``(k-d tree over face centroids, face ids, largest face radius)``, built once (degenerate
+        faces left out)."""
         if "tree" not in self._cache:
             from scipy.spatial import cKDTree
 
             ids = np.flatnonzero(self.face_normals.any(axis=1))
-            corners = self.vertices[self.face_vertices[ids]]
-            cent = corners.mean(axis=1)
-            radius = float(np.linalg.norm(corners - cent[:, None], axis=2).max())
-            self._cache["tree"] = (cKDTree(cent), ids, corners, radius)
+            cent = np.empty((len(ids), self.dim))
+            r2 = 0.0
+            for s0 in range(0, len(ids), _SLAB):
+                fv = self.face_vertices[ids[s0 : s0 + _SLAB]]
+                corners = [np.take(self.vertices, fv[:, j], axis=0) for j in range(fv.shape[1])]
+                c = cent[s0 : s0 + _SLAB]
+                np.add(corners[0], corners[1], out=c)
+                for x in corners[2:]:
+                    c += x
+                c /= len(corners)
+                for x in corners:
+                    x -= c
+                    r2 = max(r2, float(np.einsum("ij,ij->i", x, x).max()))
+            radius = float(np.sqrt(r2))
+            # an unbalanced tree builds several times faster; queries of several points return
+            # sorted candidates, so the results do not depend on the tree's shape
+            self._cache["tree"] = (cKDTree(cent, balanced_tree=False, compact_nodes=False), ids, radius)
         return self._cache["tree"]
 
     def near_faces(self, points: np.ndarray, reach) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every (point, face) pair whose face centroid lies within ``reach`` (scalar or per point) of
         the point: ``(owner, candidate, feet, distances)``; ``owner`` indexes ``points``, ``candidate``
         the ids of :meth:`face_index`, ``feet`` the nearest points of those faces."""
-        tree, _, corners, _ = self.face_index()
+        tree, ids, _ = self.face_index()
         P = np.asarray(points, dtype=float)
         cands = tree.query_ball_point(P, reach)
         owner = np.concatenate([np.full(len(c), i, dtype=np.int64) for i, c in enumerate(cands)])
         cand = np.concatenate([np.asarray(c, dtype=np.int64) for c in cands])
-        tri = corners[cand]
+        tri = self.vertices[self.face_vertices[ids[cand]]]
         if self.dim == 3:
             feet = closest_on_triangles(P[owner], tri)
         else:
@@ -290,7 +401,7 @@ class ObjectWrenchSpace:
         centroid is within (nearest centroid distance + largest face radius).
         """
         P = np.asarray(points, dtype=float)
-        tree, ids, _, radius = self.face_index()
+        tree, ids, radius = self.face_index()
         d0, _ = tree.query(P)
         owner, cand, feet, dist = self.near_faces(P, d0 + radius + 1e-12)
         faces = np.empty(len(P), dtype=np.int64)
@@ -323,22 +434,87 @@ def _check_extent(v: np.ndarray, what: str) -> None:
         )
 
 
-def _oriented(tm, v: np.ndarray, f: np.ndarray):
-    """The mesh with consistent outward winding (a repaired copy, with a warning), as (tm, v, f).
+def _oriented(v: np.ndarray, f: np.ndarray, pairs, volume6: float) -> np.ndarray | None:
+    """The faces of the closed mesh ``(v, f)`` wound consistently and outward, None when ``f`` is.
 
-    A triangle soup (a closed surface whose vertices are not shared) is merged first. A closed
-    mesh wound inward as a whole is left to the caller (one sign for the whole mesh, silently).
+    A repair of faces wound against their neighbours, or of bodies wound inward among others,
+    warns (:class:`~graspsim.errors.WindingRepairedWarning`); a mesh wound inward as a whole is
+    inverted silently (one sign for the whole mesh). ``volume6``: six times its signed volume.
     """
-    from graspsim.meshio import merged_copy, oriented
+    from graspsim.meshio import outward_faces, winding_warning
 
-    if not tm.is_watertight:
-        m = merged_copy(tm)
-        if len(m.faces) and m.is_watertight:
-            tm, v, f = m, np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int64)
-    fixed = oriented(tm, "mesh", stacklevel=3)
-    if fixed is tm:
-        return tm, v, f
-    return fixed, np.asarray(fixed.vertices, dtype=float), np.asarray(fixed.faces, dtype=np.int64)
+    faces, flipped, res = outward_faces(v, f, pairs, volume6)
+    if faces is not None and not flipped.all():
+        winding_warning("mesh", res, len(f), flipped, stacklevel=3)
+    return faces
+
+
+def _face_pass(v: np.ndarray, f: np.ndarray):
+    """One pass over slabs of faces: ``(normals, dblarea, volume6, corner_sums, vol6)``.
+
+    normals : (F, 3) ``cross / |cross|`` (not finite where ``|cross| = 0``: the caller zeroes the
+    degenerate faces); dblarea : (F,) twice the areas; volume6 : six times the signed volume of the
+    mesh (divergence theorem); corner_sums : (F, 3) each face's corner sum; vol6 : (F,) six times
+    the signed volume of each face's tetrahedron from the origin. The numbers are those of the
+    plain whole-mesh formulas, bit for bit (the slabs only bound the temporaries).
+    """
+    F = len(f)
+    cross = np.empty((F, 3))
+    dblarea = np.empty(F)
+    corner_sums = np.empty((F, 3))
+    vol6 = np.empty(F)
+    for s0 in range(0, F, _SLAB):
+        sl = slice(s0, s0 + _SLAB)
+        a, b, c = (np.take(v, f[sl, j], axis=0) for j in range(3))
+        cr = np.cross(b - a, c - a)
+        cross[sl] = cr
+        dblarea[sl] = np.linalg.norm(cr, axis=1)
+        vol6[sl] = np.einsum("ij,ij->i", a, np.cross(b, c))
+        np.add(a, b, out=corner_sums[sl])
+        corner_sums[sl] += c
+    volume6 = float(np.einsum("ij,ij->", np.take(v, f[:, 0], axis=0), cross))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cross /= dblarea[:, None]
+    return cross, dblarea, volume6, corner_sums, vol6
+
+
+def _disturbances(o: np.ndarray, v: np.ndarray, f: np.ndarray, normals: np.ndarray, idx: np.ndarray,
+                  mode: str) -> np.ndarray:
+    """The disturbance columns ``-z`` (dw, K) of the OWS points of faces ``idx``, C-contiguous, read-only.
+
+    Point ``k`` is corner ``c`` of face ``idx[i]`` (``k = nc i + c``, ``mode="exact"``) or its
+    centroid (``k = i``). ``-z = [n ; (p - o) x n]`` (2D: ``[n ; (p - o) x n]`` the scalar), the same
+    numbers bit for bit as negating :func:`~graspsim.measure.wrench.wrenches` of ``u = -n``.
+    """
+    dim, nc = v.shape[1], f.shape[1]
+    per = nc if mode == "exact" else 1
+    n_idx = len(idx)
+    DT = np.empty((3 if dim == 2 else 6, per * n_idx))
+    rows = ((2, (0, 1)),) if dim == 2 else ((3, (1, 2)), (4, (2, 0)), (5, (0, 1)))
+    for s0 in range(0, n_idx, _SLAB):
+        fi = idx[s0 : s0 + _SLAB]
+        n = np.take(normals, fi, axis=0).T.copy()  # (dim, faces)
+        seg = slice(per * s0, per * (s0 + len(fi)))
+        for j in range(dim):
+            DT[j, seg].reshape(len(fi), per)[:] = n[j, :, None]
+        corners = np.take(v, np.take(f, fi, axis=0), axis=0)  # (faces, corners, dim)
+        if mode != "exact":
+            corners = corners.mean(axis=1)[:, None, :]
+        r = np.empty((dim, len(fi), per))  # coordinate-major p - o
+        np.subtract(corners.transpose(2, 0, 1), o[:, None, None], out=r)
+        del corners
+        # z's torque is r x u with u = -n, rounded by wrenches() as r_i u_j - r_j u_i, which
+        # is r_j n_i - r_i n_j exactly: its negation, signed zeros included
+        for row, (i, j) in rows:
+            t = r[j] * n[i, :, None]
+            t -= r[i] * n[j, :, None]
+            np.negative(t, out=DT[row, seg].reshape(len(fi), per))
+    return _frozen(DT)
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
 
 
 def check_simple_polygon(v: np.ndarray, good: np.ndarray | None = None) -> None:

@@ -30,23 +30,32 @@ _POINT_PHASE = 3000  # go to per-point bounds once this few points are undecided
 class _Policy:
     """The bracket of one optimal basis: lower ``D @ t``, upper ``lower + max(0, max_r D @ Q_r)``."""
 
-    def __init__(self, t: np.ndarray, Q: np.ndarray):
-        self.t, self.Q = t, Q
+    def __init__(self, t: np.ndarray, Q: np.ndarray, active: np.ndarray | None = None):
+        self.t, self.Q, self.active = t, Q, active  # active: the basis's rows (a warm start)
+        self.tQ = np.vstack([t, Q])  # one product gives both sides of the bracket
+        self._leaf = None
 
     def bracket(self, DT: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """For the columns of ``DT`` (dw, n): (lower, upper) bounds on gamma."""
-        lo = self.t @ DT
-        viol = (self.Q @ DT).max(axis=0)
-        return lo, lo + np.maximum(viol, 0.0)
+        P = self.tQ @ DT
+        lo = P[0]
+        return lo, lo + np.maximum(P[1:].max(axis=0), 0.0)
 
-    def leaf_upper(self, tree: WrenchTree, leaves: np.ndarray | None = None) -> np.ndarray:
-        """Upper bounds on gamma over whole leaves (all, or the given ones)."""
-        if leaves is None:
-            C, R = tree.centers_t, tree.halves_t
-        else:
-            C, R = tree.centers_t[:, leaves], tree.halves_t[:, leaves]
-        lo = self.t @ C + np.abs(self.t) @ R
-        return lo + np.maximum((self.Q @ C + np.abs(self.Q) @ R).max(axis=0), 0.0)
+    def leaf_bounds(self, tree: WrenchTree, leaves: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Over whole leaves (all, or the given ones): (the largest facet value ``t . d``, an upper
+        bound on gamma)."""
+        if self._leaf is None:
+            self._leaf = np.hstack([self.tQ, np.abs(self.tQ)])
+        P = self._leaf @ (_boxes(tree) if leaves is None else _boxes(tree)[:, leaves])
+        return P[0], P[0] + np.maximum(P[1:].max(axis=0), 0.0)
+
+
+def _boxes(tree: WrenchTree) -> np.ndarray:
+    """The leaf boxes as one (2 dw, L) matrix, centres over half-widths: ``[Q, |Q|] @`` it bounds
+    ``Q @ d`` over every leaf in one product (cached with the hierarchy)."""
+    if "boxes" not in tree.memo:
+        tree.memo["boxes"] = np.ascontiguousarray(np.vstack([tree.centers_t, tree.halves_t]))
+    return tree.memo["boxes"]
 
 
 def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchTree | None = None) -> tuple[float, int]:
@@ -63,13 +72,20 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
     done = np.zeros(K, dtype=bool)  # an exact LP was solved there
     state = {"low": -np.inf, "k": -1}
     policies: list[_Policy] = []
+    # every policy's facet t and rows Q (padded to R), stacked: warm starts and per-point bounds
+    stack = {"t": np.zeros((16, DT.shape[0])), "Q": np.zeros((16, len(s0), DT.shape[0]))}
 
     def raise_low(value: float, k: int, force: bool = False) -> None:
         if force or value > state["low"] * (1.0 + tol.prune) or state["k"] < 0:
             state["low"], state["k"] = float(value), int(k)
 
     def solve_at(k: int) -> _Policy | None:
-        sol = solver.solve(DT[:, k])
+        d = DT[:, k]
+        start = None
+        if len(policies) > 1:
+            # the basis whose facet is highest at d is the nearest guess of its optimal basis
+            start = policies[int(np.argmax(stack["t"][: len(policies)] @ d))].active
+        sol = solver.solve(d, start=start)
         done[k] = True
         if sol.gamma >= state["low"] or k == state["k"]:
             raise_low(sol.gamma, k, force=True)
@@ -77,14 +93,26 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
         if cert is None:
             return None
         H, T = cert
-        pol = _Policy(T[solver.m], H / s0[:, None])
+        # the basis's own rows have zero residual for every d: only the others can bind
+        free = ~sol.rows if sol.rows.sum() + sol.cols.sum() == solver.m + 1 else np.ones(len(s0), dtype=bool)
+        if sol.inverse is not None:
+            start = (sol.active, sol.inverse)  # a warm start with its inverse
+        else:
+            start = np.flatnonzero(sol.rows) if not sol.cols.any() else None
+        pol = _Policy(T[solver.m], H[free] / s0[free, None], start)
+        P = len(policies)
+        if P == len(stack["t"]):
+            stack["t"] = np.concatenate([stack["t"], np.zeros_like(stack["t"])])
+            stack["Q"] = np.concatenate([stack["Q"], np.zeros_like(stack["Q"])])
+        stack["t"][P] = pol.t
+        stack["Q"][P, : free.sum()] = pol.Q  # zero rows pad it: max(0, .) is unchanged
         policies.append(pol)
         return pol
 
     if tree is None:
         alive = np.arange(K)
     else:
-        leaf_ub = tree.max_dot(Q0)
+        leaf_ub = (np.hstack([Q0, np.abs(Q0)]) @ _boxes(tree)).max(axis=0)
         sizes = np.diff(tree.starts)
         best, stale = np.inf, 0
         for _ in range(_LEAF_ROUNDS):
@@ -99,7 +127,7 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
                 break
             leaf = int(live[np.argmax(leaf_ub[live])])
             pts = tree.points(np.array([leaf]))
-            ub = _point_upper(DT[:, pts], Q0, policies)
+            ub = _point_upper(DT[:, pts], Q0, stack["t"][: len(policies)], stack["Q"][: len(policies)])
             ub[done[pts]] = -np.inf
             if not np.isfinite(ub).any():
                 leaf_ub[leaf] = state["low"]
@@ -112,7 +140,7 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
                 if 4 * live.size > leaf_ub.size:
                     # its facet bounds every point from below; only leaves whose box lets the
                     # facet exceed the best lower bound can hold a point that raises it
-                    tb = pol.t @ tree.centers_t + np.abs(pol.t) @ tree.halves_t
+                    tb, ub_new = pol.leaf_bounds(tree)
                     thr = state["low"] * (1.0 + tol.prune)
                     cand = np.flatnonzero(tb + 1e-12 * np.abs(tb) > thr)
                     if 4 * cand.size > leaf_ub.size:
@@ -124,27 +152,31 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
                         lo = pol.t @ DT[:, pts]
                         j = int(np.argmax(lo))
                         raise_low(lo[j], pts[j])
-                    leaf_ub = np.minimum(leaf_ub, pol.leaf_upper(tree))
+                    leaf_ub = np.minimum(leaf_ub, ub_new)
                 elif live.size:
                     pts = tree.points(live)
                     lo = pol.t @ DT[:, pts]
                     j = int(np.argmax(lo))
                     raise_low(lo[j], pts[j])
-                    leaf_ub[live] = np.minimum(leaf_ub[live], pol.leaf_upper(tree, live))
+                    leaf_ub[live] = np.minimum(leaf_ub[live], pol.leaf_bounds(tree, live)[1])
         live = np.flatnonzero(leaf_ub > state["low"] * (1.0 + tol.prune))
         alive = tree.points(live)
         if state["k"] >= 0 and not leaf_ub[tree.leaf_of[state["k"]]] > state["low"] * (1.0 + tol.prune):
             alive = np.append(alive, state["k"])
 
     Da = DT[:, alive]
-    upper = _point_upper(Da, Q0, [])
-    exact = np.zeros(len(alive), dtype=bool)
-    for pol in policies[-8:]:
-        _apply(pol, Da, upper, exact, alive, raise_low)
+    upper = (Q0 @ Da).max(axis=0)
+    exact = done[alive]  # exact: an LP was solved there, or a basis certifies it (below)
+    first = policies[-8:][::-1]  # the leaf phase's last policies, the newest (highest point) first
     while True:
         keep = (upper > state["low"] * (1.0 + tol.prune)) | (alive == state["k"])
-        alive, upper, exact, Da = alive[keep], upper[keep], exact[keep], Da[:, keep]
-        open_ = ~(done[alive] | exact)
+        if 10 * int(keep.sum()) < 9 * keep.size:  # compact once a tenth is out (a copy of Da)
+            alive, upper, exact, Da = alive[keep], upper[keep], exact[keep], Da[:, keep]
+            keep = keep[keep]
+        if first:
+            _apply(first.pop(0), Da, upper, exact, alive, raise_low)
+            continue
+        open_ = keep & ~exact
         if not open_.any():
             break
         i = int(np.flatnonzero(open_)[np.argmax(upper[open_])])
@@ -155,15 +187,13 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
     return state["low"], state["k"]
 
 
-def _point_upper(DT: np.ndarray, Q0: np.ndarray, policies) -> np.ndarray:
-    """The best upper bound from y0 and every policy, for a few columns of ``DT`` at once."""
+def _point_upper(DT: np.ndarray, Q0: np.ndarray, t: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """The best upper bound from y0 and every policy (facets ``t`` (P, dw), rows ``Q`` (P, R, dw)),
+    for a few columns of ``DT`` at once."""
     ub = (Q0 @ DT).max(axis=0)
-    if policies:
-        R = Q0.shape[0]
-        t = np.stack([p.t for p in policies])  # (P, dw)
-        Q = np.concatenate([p.Q for p in policies])  # (P R, dw)
+    if len(t):
         lo = t @ DT  # (P, n)
-        viol = (Q @ DT).reshape(len(policies), R, -1).max(axis=1)
+        viol = (Q.reshape(-1, DT.shape[0]) @ DT).reshape(len(t), Q.shape[1], -1).max(axis=1)
         ub = np.minimum(ub, (lo + np.maximum(viol, 0.0)).min(axis=0))
     return ub
 

@@ -359,23 +359,30 @@ def _quality(ows, contacts, edges, negative, surface_tol, t0, check: bool = True
     model = prepare(ows, contacts, edges, surface_tol, scaled=True, check=check)
     if load is not None:
         return _loaded(ows, model, negative, t0, load)
-    solver = GaugeSolver(model)
+    return measured(ows, model, GaugeSolver(model), negative, t0)
+
+
+def measured(ows, model: ForceModel, solver: GaugeSolver, negative: str, t0: float, center=None,
+             helping_start=None) -> Quality:
+    """M of a built force model (no load) with its :class:`GaugeSolver`: force closure decided by the
+    interior-force LP (``center``: its ``(margin, y0)`` when solved already), then the positive
+    branch or the helping force (``helping_start``: a first basis, see ``helping_force``)."""
     zero = tol.zero * model.scale
     fc = False
     if solver.full_rank:
-        margin, y0 = solver.center()
+        margin, y0 = solver.center() if center is None else center
         fc = margin > zero
     if fc:
         gamma, k = max_gauge(solver, disturbances_t(ows), y0, wrench_tree(ows))
         return _positive(ows, gamma, k, True, solver.n_lps + 1, negative, t0, {})
-    found = helping_force(model, disturbances_t(ows), negative, wrench_tree(ows))
+    found = helping_force(model, disturbances_t(ows), negative, wrench_tree(ows), start=helping_start)
     return _helping(ows, found, zero, False, 1 if solver.full_rank else 0, negative, t0, {})
 
 
 def _positive(ows, gamma, k, fc, n_lps, negative, t0, extra) -> Quality:
     """The Quality of a grasp that resists every push up to M = 1 / gamma; fatal spot: OWS point k."""
     M = 1.0 / gamma
-    fatal = FatalSpot(face=int(ows.faces[k]), point=ows.points[k].copy(), force=M * ows.directions[k])
+    fatal = FatalSpot(face=int(ows.faces[k]), point=ows.point(k), force=M * ows.direction(k))
     return Quality(
         value=M, force_closure=fc, fatal=fatal, helping=(), helping_total=0.0, rho_min=M,
         time_s=time.perf_counter() - t0, n_lps=n_lps, negative=negative, extra={**extra, "fatal_index": k},
@@ -388,7 +395,7 @@ def _helping(ows, found, zero, fc, n_lps, negative, t0, extra) -> Quality:
     if total <= zero:
         total, ks, rho = 0.0, ks[:0], rho[:0]
     helping = tuple(
-        HelpingForce(face=int(ows.faces[k]), point=ows.points[k].copy(), force=r * ows.directions[k])
+        HelpingForce(face=int(ows.faces[k]), point=ows.point(k), force=r * ows.direction(k))
         for k, r in sorted(zip(ks.tolist(), rho.tolist()), key=lambda kr: -kr[1])
     )
     return Quality(

@@ -72,8 +72,8 @@ def corner_gauges(solver: GaugeSolver, DT: np.ndarray, fc: bool = True, tree: Wr
     settled without a per-point test, a leaf wholly outside is skipped, and only the
     leaves the cone's boundary crosses are tested point by point. The points settled,
     and the order of the LPs, are those of the plain route, until the LPs' cones get
-    small (force closure only): once an LP settles fewer than :data:`BATCH_AFTER` of the
-    points left, the rest solve their LPs together (:func:`batch_dual_simplex`, each from
+    small: once the last LPs settle fewer than :data:`BATCH_BELOW` points each, the rest
+    solve their LPs together (:func:`batch_dual_simplex`, each from
     the found basis with the largest lower bound ``T[m] . d``); each still ends on an
     optimal basis, so the values are the same to rounding (a point the batch leaves, rare,
     gets its own LP).
@@ -141,6 +141,7 @@ def _corner_gauges_tree(solver: GaugeSolver, DT: np.ndarray, fc: bool, tree: Wre
         decided |= off
     left = np.bincount(tree.leaf_of[~decided], minlength=len(tree.starts) - 1)  # undecided per leaf
     ptr = 0
+    recent: list[int] = []   # points each solved LP settled (when they get few: the batch)
 
     def settle(pts: np.ndarray, values, rows=None) -> None:
         gamma[pts] = values
@@ -209,9 +210,10 @@ def _corner_gauges_tree(solver: GaugeSolver, DT: np.ndarray, fc: bool, tree: Wre
         pts = np.concatenate([pts, cp[ok]])
         if pts.size:
             settle(pts, T[m] @ DT[:, pts], rows)
-        rest = K - int(decided.sum())
-        if fc and found and rest and pts.size < BATCH_AFTER * rest:
-            _batch_rest(solver, DT, gamma, decided, found, bases)
+        recent.append(int(pts.size))
+        if (found and len(recent) >= BATCH_WINDOW and K > int(decided.sum())
+                and sum(recent[-BATCH_WINDOW:]) < BATCH_BELOW * BATCH_WINDOW):
+            _batch_rest(solver, DT, gamma, decided, found, bases, fc)
             break
     # the points the batch left (rare) by single LPs
     for k in np.flatnonzero(~decided):
@@ -222,18 +224,26 @@ def _corner_gauges_tree(solver: GaugeSolver, DT: np.ndarray, fc: bool, tree: Wre
     return gamma
 
 
-#: the LP loop hands the points left to the vectorised dual simplex once an LP settles fewer
-#: than this fraction of them (force closure)
-BATCH_AFTER = 0.005
+#: the LP loop hands the points left to the vectorised dual simplex once the last
+#: :data:`BATCH_WINDOW` solved LPs settled fewer than this many points each on average: an LP
+#: (with its box tests) costs about what the batch spends on some tens of points, whatever
+#: the mesh size (0: never; the batch is cheaper only for small cones, not for many points)
+BATCH_BELOW = 64
+BATCH_WINDOW = 4
+#: points per call of the vectorised dual simplex (its arrays are (points x rows))
+BATCH_BLOCK = 1 << 16
 #: most pivots of the vectorised dual simplex per point (then a single LP)
 MAX_PIVOTS = 60
 #: lower bounds (bases x points) evaluated at a time when choosing start bases
 BLOCK = 2_000_000
 
 
-def _batch_rest(solver: GaugeSolver, DT: np.ndarray, gamma: np.ndarray, decided: np.ndarray, found, bases) -> None:
+def _batch_rest(solver: GaugeSolver, DT: np.ndarray, gamma: np.ndarray, decided: np.ndarray, found, bases,
+                fc: bool = True) -> None:
     """Settle the undecided points by :func:`batch_dual_simplex`, each from the found basis with the
-    largest lower bound ``T[m] . d`` (weak duality: the best guess of its optimal basis)."""
+    largest lower bound ``T[m] . d`` (weak duality: the best guess of its optimal basis). Not force
+    closure (``fc=False``): a point whose LP the dual simplex proves infeasible (the entering row has
+    no positive entry: a Farkas ray, as :meth:`GaugeSolver._dual_simplex` returns) gets ``rho = 0``."""
     m = solver.m
     M = np.hstack([solver.C, -solver.b[:, None]])
     acts = np.array([r for _, r in found])
@@ -246,16 +256,21 @@ def _batch_rest(solver: GaugeSolver, DT: np.ndarray, gamma: np.ndarray, decided:
     F = np.array([t for t, _ in found])[valid]
     step = max(1, BLOCK // len(valid))
     st = np.concatenate([valid[np.argmax(F @ DT[:, todo[a:a + step]], axis=0)] for a in range(0, todo.size, step)])
-    h = -(DT[:, todo].T @ solver.AGp.T)
-    act, z, conv, _ = batch_dual_simplex(M, h, acts[st], Binv[st])
-    gamma[todo[conv]] = z[conv, m]
-    decided[todo[conv]] = True
-    if bases is not None:
-        bases[todo[conv]] = act[conv]
+    for a in range(0, todo.size, BATCH_BLOCK):
+        part, sp = todo[a:a + BATCH_BLOCK], st[a:a + BATCH_BLOCK]
+        h = -(DT[:, part].T @ solver.AGp.T)
+        act, z, conv, _, infeasible = batch_dual_simplex(M, h, acts[sp], Binv[sp], farkas=True)
+        gamma[part[conv]] = z[conv, m]
+        decided[part[conv]] = True
+        if not fc:
+            gamma[part[infeasible]] = np.inf
+            decided[part[infeasible]] = True
+        if bases is not None:
+            bases[part[conv]] = act[conv]
 
 
 def batch_dual_simplex(M: np.ndarray, h: np.ndarray, start: np.ndarray, Binv: np.ndarray | None = None,
-                       max_pivots: int = MAX_PIVOTS):
+                       max_pivots: int = MAX_PIVOTS, farkas: bool = False):
     """``min t  s.t.  M z <= h_k`` for many right-hand sides at once, by the dual simplex.
 
     M : (R, m + 1) rows in ``z = (y', t)``; h : (n, R) one right-hand side per row;
@@ -267,7 +282,10 @@ def batch_dual_simplex(M: np.ndarray, h: np.ndarray, start: np.ndarray, Binv: np
     row-replacement (Sherman-Morrison) formula. Returns (active rows (n, m + 1) sorted,
     z (n, m + 1), converged (n,) bool, pivots (n,) int): converged where the basis ended
     primal feasible (an optimal basis, ``gamma = z[:, m]``); not where a basis was singular
-    or not dual feasible, the LP had no solution, or ``max_pivots`` ran out.
+    or not dual feasible, the LP had no solution, or ``max_pivots`` ran out. ``farkas=True``
+    adds a fifth output, infeasible (n,) bool: where the LP has no solution, proved by a
+    Farkas ray (the entering row ``q`` has no positive entry ``w`` in the basis: ``ray = e_q +
+    max(-w, 0)`` on the active rows is >= 0 with ``M^T ray = 0`` and ``h . ray < 0``).
     """
     n, m1 = start.shape
     m = m1 - 1
@@ -275,8 +293,9 @@ def batch_dual_simplex(M: np.ndarray, h: np.ndarray, start: np.ndarray, Binv: np
     z = np.zeros((n, m1))
     conv = np.zeros(n, dtype=bool)
     piv = np.zeros(n, dtype=np.int64)
+    infeasible = np.zeros(n, dtype=bool)
     if n == 0:
-        return act, z, conv, piv
+        return (act, z, conv, piv, infeasible) if farkas else (act, z, conv, piv)
     if Binv is None:
         Binv, good = _inverses(M[act])
     else:
@@ -302,6 +321,7 @@ def batch_dual_simplex(M: np.ndarray, h: np.ndarray, start: np.ndarray, Binv: np
         w = np.einsum("nj,nji->ni", M[q], B)                    # the entering row in the basis
         pos = w > 1e-12 * np.abs(w).max(axis=1, keepdims=True)
         has = pos.any(axis=1)                                    # none: no solution (Farkas), leave it
+        infeasible[live[~has]] = True
         with np.errstate(divide="ignore", invalid="ignore"):
             out = np.argmin(np.where(pos, mu / w, np.inf), axis=1)
         A, B, Hl, E, q, w, out, live = A[has], B[has], Hl[has], E[has], q[has], w[has], out[has], live[has]
@@ -312,7 +332,7 @@ def batch_dual_simplex(M: np.ndarray, h: np.ndarray, start: np.ndarray, Binv: np
         w[rows, out] -= 1.0
         B -= col[:, :, None] * w[:, None, :]
     act.sort(axis=1)
-    return act, z, conv, piv
+    return (act, z, conv, piv, infeasible) if farkas else (act, z, conv, piv)
 
 
 def _inverses(Ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -74,7 +74,7 @@ def check_contacts(ows, contacts, surface_tol=None) -> None:
 
 def incident_faces(ows, feet: np.ndarray) -> list[np.ndarray]:
     """For each foot point (n, dim), the faces (non-degenerate) within ``tol.incident * size`` of it."""
-    _, ids, _, radius = ows.face_index()
+    _, ids, radius = ows.face_index()
     eps = tol.incident * max(ows.size, np.finfo(float).tiny)
     owner, cand, _, d = ows.near_faces(feet, radius + eps)
     keep = d <= eps

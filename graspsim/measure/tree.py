@@ -11,6 +11,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
+def _face_triples(DT: np.ndarray) -> bool:
+    """Whether the consecutive triples of columns of ``DT`` share their first three rows (the
+    push direction: the three corners of one face)."""
+    if DT.shape[1] % 3 or DT.shape[0] < 6:
+        return False
+    f = DT[:3]
+    return bool(np.array_equal(f[:, 0::3], f[:, 1::3]) and np.array_equal(f[:, 0::3], f[:, 2::3]))
+
+
 @dataclass(frozen=True)
 class WrenchTree:
     """Leaves of at most ``leaf`` points. order : (K,) points sorted leaf by leaf;
@@ -27,7 +36,7 @@ class WrenchTree:
     memo: dict = field(default_factory=dict, compare=False, repr=False)  # grasp-independent results
 
     @classmethod
-    def build(cls, D: np.ndarray, leaf: int | None = None) -> "WrenchTree":
+    def build(cls, D: np.ndarray, leaf: int | None = None, group: int | None = None) -> "WrenchTree":
         """Median splits along the widest axis (of the std-scaled wrenches), level by level.
 
         Vectorised over all the nodes of a level: the points are kept as a (nodes, size, dw)
@@ -37,6 +46,12 @@ class WrenchTree:
         decides how tight the boxes are, never what they bound: each leaf box is the exact
         min/max of its points (float64). ``leaf``: most points per leaf (default 16, more
         for very large objects so that there are at most about 2**16 leaves).
+
+        ``group``: runs of that many consecutive points stay together in one leaf, ordered by
+        their mean (a third of the work for the OWS of a mesh, whose three corners of a face
+        share their push and differ in torque only by the face's size: tighter boxes too, as
+        a leaf then holds whole faces). Default: 3 where the consecutive triples of points share
+        their first three components (the corners of a face), else 1.
         """
         D = np.asarray(D, dtype=float)
         K, dw = D.shape
@@ -44,40 +59,67 @@ class WrenchTree:
         DT = D.T if D.T.flags.c_contiguous else np.ascontiguousarray(D.T)
         if leaf is None:
             leaf = max(16, int(2 ** np.ceil(np.log2(max(K, 1) / 2**16))))
+        if group is None:
+            group = 3 if _face_triples(DT) else 1
+        if group < 1 or K % group:
+            raise ValueError(f"group must divide the {K} points, got {group}")
+        U = K // group  # units ordered together
         scale = DT[:, :: max(1, K // 65536)].std(axis=1)  # axis weights only: a sample is enough
         scale[scale == 0] = 1.0
-        levels = max(0, int(np.ceil(np.log2(max(K, 1) / leaf))))
-        size = -(-K // 2**levels) * 2**levels  # every level halves evenly
-        # component-major, with one +inf column for the empty slots (index K): only orders
+        per = max(1, leaf // group)  # units per leaf
+        levels = max(0, int(np.ceil(np.log2(max(U, 1) / per))))
+        size = -(-U // 2**levels) * 2**levels  # every level halves evenly
+        # component-major, with one +inf column for the empty slots (index U): only orders
         # points; the boxes come from D
-        X = np.full((dw, K + 1), np.inf, dtype=np.float32)
-        np.divide(DT, scale[:, None], out=X[:, :K])
-        perm = np.full(size, K, dtype=np.int64)  # K = empty slot
-        perm[:K] = np.arange(K)
+        X = np.empty((dw, U + 1), dtype=np.float32)
+        X[:, U] = np.inf
+        if group == 1:
+            np.divide(DT, scale[:, None], out=X[:, :U])
+        else:  # the sum of each run, rounded to float32 (it only orders)
+            Xu = X[:, :U]
+            np.add(DT[:, 0::group], DT[:, 1::group], out=Xu, casting="same_kind")
+            for j in range(2, group):
+                np.add(Xu, DT[:, j::group], out=Xu, casting="same_kind")
+            Xu /= (group * scale[:, None]).astype(np.float32)
+        idx_t = np.int32 if dw * (size + 1) < 2**31 else np.int64  # slots, and flat indices into X
+        perm = np.full(size, U, dtype=idx_t)  # U = empty slot
+        perm[:U] = np.arange(U, dtype=idx_t)
+        Xf = X.reshape(-1)
         nodes = 1
         for _ in range(levels):
             size_n = size // nodes
             pn = perm.reshape(nodes, size_n)
-            xs = X[:, pn[:, :: max(1, size_n // 16)]]  # (dw, nodes, m) a sample of each node
-            ok = np.isfinite(xs[:1])
-            lo = np.where(ok, xs, np.inf).min(axis=2)
-            hi = np.where(ok, xs, -np.inf).max(axis=2)
+            xs = np.take(X, pn[:, :: max(1, size_n // 16)], axis=1)  # (dw, nodes, m) a sample of each node
+            lo, hi = xs.min(axis=2), xs.max(axis=2)
+            pad = np.flatnonzero(~np.isfinite(hi[0]))  # nodes whose sample holds empty slots
+            if pad.size:
+                xp = xs[:, pad]
+                ok = np.isfinite(xp[:1])
+                lo[:, pad] = np.where(ok, xp, np.inf).min(axis=2)
+                hi[:, pad] = np.where(ok, xp, -np.inf).max(axis=2)
+            del xs
             width = hi - lo
             axis = np.argmax(np.where(np.isfinite(width), width, 0.0), axis=0)  # (nodes,)
-            vals = X[axis[:, None], pn]  # (nodes, size_n): each node's points along its axis
+            # (nodes, size_n): each node's points along its axis (one flat take: X[axis[:, None], pn])
+            vals = np.take(Xf, pn + (axis * (U + 1)).astype(idx_t)[:, None])
             part = np.argpartition(vals, size_n // 2, axis=1)
-            part += (np.arange(nodes, dtype=np.int64) * size_n)[:, None]
-            perm = perm[part.reshape(-1)]
+            del vals
+            perm = np.take_along_axis(pn, part, axis=1).reshape(-1)
+            del part
             nodes *= 2
-        del X
-        perm = np.where(perm == K, -1, perm)
+        del X, Xf
         perm = perm.reshape(nodes, size // nodes)
-        counts = (perm >= 0).sum(axis=1)
+        counts = (perm < U).sum(axis=1)
+        units = perm[perm < U].astype(np.int64)
+        del perm
         counts = counts[counts > 0]
-        order = perm[perm >= 0]
+        leaf_of = np.empty((U, group), dtype=np.int64)
+        leaf_of[units] = np.repeat(np.arange(len(counts)), counts)[:, None]
+        leaf_of = leaf_of.reshape(-1)
+        order = units if group == 1 else (units[:, None] * group + np.arange(group)).reshape(-1)
+        del units
+        counts *= group
         starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-        leaf_of = np.empty(K, dtype=np.int64)
-        leaf_of[order] = np.repeat(np.arange(len(counts)), counts)
         lo = np.empty((len(counts), dw))
         hi = np.empty_like(lo)
         chunk = 1 << 18  # leaf boxes a slab of points at a time (no full reordered copy of D)
@@ -85,7 +127,7 @@ class WrenchTree:
         while first < len(counts):
             last = int(np.searchsorted(starts, starts[first] + chunk, side="right")) - 1
             last = min(max(last, first + 1), len(counts))
-            Ds = DT[:, order[starts[first] : starts[last]]]
+            Ds = np.take(DT, order[starts[first] : starts[last]], axis=1)
             rel = starts[first:last] - starts[first]
             lo[first:last] = np.minimum.reduceat(Ds, rel, axis=1).T
             hi[first:last] = np.maximum.reduceat(Ds, rel, axis=1).T

@@ -27,29 +27,74 @@ class Orientation:
     inverted_bodies: int
 
 
-def _shared_edges(faces: np.ndarray):
-    """Pairs of faces sharing an edge (manifold edges only) and whether they agree on its direction."""
+@dataclass(frozen=True)
+class EdgePairs:
+    """The edges of a triangle mesh, from one sort of its ``3 F`` half-edges.
+
+    watertight : every edge (unordered vertex pair) is used by exactly two faces (trimesh's
+        ``is_watertight``, for a mesh with faces). f, g, disagree : for each edge used by exactly
+        two distinct faces, the two faces (``f < g``) and whether they traverse it in the same
+        direction (one of them is wound against the other)."""
+
+    watertight: bool
+    f: np.ndarray
+    g: np.ndarray
+    disagree: np.ndarray
+
+
+def edge_pairs(faces: np.ndarray, n_vertices: int | None = None) -> EdgePairs:
+    """:class:`EdgePairs` of ``faces`` (F, 3) over ``n_vertices`` vertices (default: the largest index + 1).
+
+    The half-edges ``(f0, f1), (f1, f2), (f2, f0)`` of each face get one integer key per unordered
+    vertex pair; when key and half-edge position fit in one int64 together (key in the high bits)
+    they are sorted as one number (equal keys stay in position order, as a stable sort leaves
+    them), else by a stable argsort.
+    """
+    faces = np.asarray(faces, dtype=np.int64)
     F = len(faces)
+    n3 = 3 * F
+    if F == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return EdgePairs(False, empty, empty, np.zeros(0, dtype=bool))
+    top = int(faces.max()) + 1
+    nv = top if n_vertices is None else max(int(n_vertices), top)
     a = faces.reshape(-1)
-    b = faces[:, [1, 2, 0]].reshape(-1)
-    owner = np.repeat(np.arange(F), 3)
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    b = np.empty_like(faces)
+    b[:, :2] = faces[:, 1:]
+    b[:, 2] = faces[:, 0]
+    b = b.reshape(-1)
     forward = a < b
-    order = np.lexsort((hi, lo))
-    lo, hi, forward, owner = lo[order], hi[order], forward[order], owner[order]
-    same = (lo[1:] == lo[:-1]) & (hi[1:] == hi[:-1])
-    start = np.flatnonzero(same)
-    # keep edges used by exactly two faces
-    ok = np.ones(len(start), dtype=bool)
-    ok &= ~np.r_[False, same][start]  # not the second of a run of three or more
-    nxt = start + 2
-    ok &= ~((nxt < len(lo)) & (lo[np.minimum(nxt, len(lo) - 1)] == lo[start])
-            & (hi[np.minimum(nxt, len(lo) - 1)] == hi[start]))
-    start = start[ok]
-    f, g = owner[start], owner[start + 1]
-    disagree = forward[start] == forward[start + 1]  # same direction: one of the two is flipped
+    key = np.minimum(a, b)
+    key *= nv
+    key += np.maximum(a, b, out=b)  # (b's buffer is reused below)
+    shift = int(n3 - 1).bit_length()
+    if float(nv) * nv * 2.0**shift < 2.0**62:
+        key <<= shift
+        key |= np.arange(n3, dtype=np.int64)
+        key.sort()
+        pos = np.bitwise_and(key, (1 << shift) - 1, out=b)
+        key >>= shift
+    else:
+        pos = np.argsort(key, kind="stable")
+        key = key[pos]
+    # every key in a run of exactly two: trimesh's "every edge is included in two faces"
+    watertight = bool(n3 % 2 == 0 and np.array_equal(key[0::2], key[1::2])
+                      and not np.any(key[1:-1:2] == key[2::2]))
+    if watertight:
+        p, q = pos[0::2], pos[1::2]
+    else:
+        same = key[1:] == key[:-1]
+        start = np.flatnonzero(same)
+        ok = ~np.r_[False, same][start]  # not the second of a run of three or more
+        nxt = np.minimum(start + 2, n3 - 1)
+        ok &= ~((start + 2 < n3) & (key[nxt] == key[start]))
+        start = start[ok]
+        p, q = pos[start], pos[start + 1]
+    del key, pos
+    f, g = p // 3, q // 3
+    disagree = forward[p] == forward[q]  # same direction: one of the two is flipped
     keep = f != g
-    return f[keep], g[keep], disagree[keep]
+    return EdgePairs(watertight, f[keep], g[keep], disagree[keep])
 
 
 def signed_volumes(vertices: np.ndarray, faces: np.ndarray, labels: np.ndarray, count: int) -> np.ndarray:
@@ -69,14 +114,18 @@ def winding_number(point: np.ndarray, tri: np.ndarray) -> float:
     return float(np.sum(2.0 * np.arctan2(num, den)) / (4.0 * np.pi))
 
 
-def orient_outward(vertices: np.ndarray, faces: np.ndarray, max_nesting_bodies: int = 64) -> Orientation:
-    """Reorient the faces of a closed mesh: consistent within each body, each body outward."""
+def orient_outward(vertices: np.ndarray, faces: np.ndarray, max_nesting_bodies: int = 64,
+                   pairs: EdgePairs | None = None) -> Orientation:
+    """Reorient the faces of a closed mesh: consistent within each body, each body outward.
+
+    pairs : the faces' :func:`edge_pairs`, when the caller has them already."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import breadth_first_order, connected_components
 
     faces = np.asarray(faces, dtype=np.int64)
     F = len(faces)
-    f, g, disagree = _shared_edges(faces)
+    e = edge_pairs(faces, len(vertices)) if pairs is None else pairs
+    f, g, disagree = e.f, e.g, e.disagree
     flip = np.zeros(F, dtype=bool)
     adj = coo_matrix((np.ones(len(f)), (f, g)), shape=(F, F)).tocsr()
     count, labels = connected_components(adj, directed=False)

@@ -115,7 +115,7 @@ def init_pool_worker(jobs: list[Job], cache_dir: str | None, cache_writable: boo
     parent (the fork server) dies. Ctrl-C is left to the main process, which stops the workers itself.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _die_with_parent()
+    die_with_parent()
     threading.Thread(target=_watch_lifeline, args=(lifeline,), name="graspsim-lifeline", daemon=True).start()
     init_worker(jobs, cache_dir, cache_writable)
 
@@ -128,7 +128,7 @@ def _watch_lifeline(lifeline) -> None:
     os._exit(ORPHAN_EXIT)
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
     if not sys.platform.startswith("linux"):
         return
     try:

@@ -91,6 +91,15 @@ class GraspCheck:
         return float("nan") if self.search is None else self.search.ratio
 
 
+def holds(check: GraspCheck, share: float = 0.9) -> bool:
+    """Whether the first controller's breaking push is at least ``share`` x M (False when not
+    force closure), compared in the search's units (k x reference) as ``decide`` settles it."""
+    if check.search is None:
+        return False
+    k = share if check.bound == "M" else share * check.measure / check.reference
+    return bool(check.search.ratio >= k)
+
+
 def fatal_is_corner(mesh, point: np.ndarray, face: int) -> bool:
     """Whether ``point`` (a vertex of face ``face``) sits on a sharp edge or corner."""
     verts = np.asarray(mesh.vertices)
@@ -137,11 +146,14 @@ def _settled_rho(sim, contacts, point, u, edges: int) -> float:
 
 
 def check_grasp(robot, result, friction: float, settings: SimSettings | None = None, *,
-                edges: int = 32, tol: float = 0.02, controllers=None) -> GraspCheck:
+                edges: int = 32, tol: float = 0.02, controllers=None, decide: float | None = None) -> GraspCheck:
     """Check ``result`` (graspsim.robot.StepResult of ``robot``, a Robot with an object).
 
     controllers : names (see graspsim.physics.settings.CONTROLLERS), default
     ``(settings.controller,)``; each gets its own scene, settle and search.
+    decide : only answer whether the breaking push is at least ``decide`` x M (the search's
+    ``decide``, graspsim.physics.search.breaking_push): :func:`holds` of the result is then
+    exactly the full check's answer, at a fraction of its cost.
     """
     from graspsim import grasp_quality
     from graspsim.physics.settings import CONTROLLERS
@@ -185,7 +197,8 @@ def check_grasp(robot, result, friction: float, settings: SimSettings | None = N
         st = settle(sim, sc)
         rho_s = _settled_rho(sim, contacts, point, u, edges)
         if ref > 0:
-            search = breaking_push(sim, st, point, u, ref, sc, tol=tol)
+            k = None if decide is None else (float(decide) if bound == "M" else float(decide) * M / ref)
+            search = breaking_push(sim, st, point, u, ref, sc, tol=tol, decide=k)
         else:  # the torque limits leave no resistance at all: nothing to probe
             search = BreakingPush(0.0, 0.0, float("inf"), 0.0, float("nan"), False, True, True, ())
         runs.append(ControllerRun(name, st, search, rho_s))

@@ -14,7 +14,8 @@ finger i at its contact point ``p_i``) and the friction margin ``t`` [N]:
 (the controller is told it: **the push is known to the controller**), gravity ``m g`` when
 the model has gravity, and a damper ``-c_v v - c_w omega`` from the object's **measured**
 velocity (``damping``; the harness sets SimSettings.object_damping during the settle and
-zero during the pushes unless ``damp_push``), which the fingers realise: it enters the
+SimSettings.push_damping, by default its rotational part only, during the pushes, or
+object_damping with ``damp_push``), which the fingers realise: it enters the
 equilibrium, it is never a force from outside. ``n_i`` is the outward
 surface normal, ``d_ij`` the facets' unit tangential normals, ``J_i`` the translational
 Jacobian of finger i's joints at ``p_i``, ``b_i`` their bias forces (``qfrc_bias``:

@@ -173,9 +173,11 @@ def settle(scene: SimScene, settings: SimSettings) -> Settled:
 
 
 def push(scene: SimScene, settled: Settled, point: np.ndarray, direction: np.ndarray, force: float,
-         settings: SimSettings) -> PushOutcome:
+         settings: SimSettings, stop_early: bool = False) -> PushOutcome:
     """From ``settled``, push with ``force`` [N] at ``point`` (3,) along ``direction`` (3,),
-    both in the object frame [m]; see the module docstring."""
+    both in the object frame [m]; see the module docstring. ``stop_early`` (strict hold test
+    only): stop at the first sample over the thresholds (the verdict ``held`` is the same;
+    the motion figures are then those up to that sample)."""
     m, d = scene.model, scene.data
     mujoco.mj_copyData(d, m, settled.data)
     b = scene.object_body
@@ -188,7 +190,7 @@ def push(scene: SimScene, settled: Settled, point: np.ndarray, direction: np.nda
     if ctl is not None:
         ctl.reset()
         ctl.unbalanced = 0
-        ctl.damping = tuple(float(v) for v in settings.object_damping) if settings.damp_push else (0.0, 0.0)
+        ctl.damping = settings.during_push()
     c0, R0 = _pose(scene)
     c1, R1 = c0, R0
     depth = 0.0
@@ -213,6 +215,9 @@ def push(scene: SimScene, settled: Settled, point: np.ndarray, direction: np.nda
             ck, Rk = _pose(scene)
             max_d = max(max_d, float(np.linalg.norm(ck - c0)))
             max_r = max(max_r, _angle(R0, Rk))
+            if stop_early and settings.hold_test == "strict" and (
+                    max_d > settings.slip_distance or max_r > settings.slip_angle):
+                break
         if k % 20 == 0:
             dep, _, lk = contact_state(scene)
             depth, link = max(depth, dep), link or lk

@@ -50,7 +50,7 @@ def resolving_hold(mass: float, unit: float, settings: SimSettings) -> float:
     if settings.resolution <= 0 or unit <= 0 or mass <= 0:
         return settings.hold_s
     df = settings.resolution * unit
-    c = settings.object_damping[0] if settings.controller == "force" and settings.damp_push else 0.0
+    c = settings.during_push()[0] if settings.controller == "force" else 0.0
     target = 4.0 * settings.slip_distance
 
     def moved(t: float) -> float:
@@ -68,20 +68,72 @@ def resolving_hold(mass: float, unit: float, settings: SimSettings) -> float:
     return float(min(max(settings.hold_s, hi), settings.max_hold_s))
 
 
+class _Decided(Exception):
+    """Raised inside :func:`breaking_push` once its ``decide`` question is answered."""
+
+
 def breaking_push(scene: SimScene, settled: Settled, point, direction, measure: float,
                   settings: SimSettings, *, tol: float = 0.02, k_min: float = 0.05,
-                  k_max: float = 8.0) -> BreakingPush:
+                  k_max: float = 8.0, decide: float | None = None) -> BreakingPush:
     """Search the breaking push at ``point`` along ``direction`` (object frame) in units
-    of ``measure`` [N] > 0."""
+    of ``measure`` [N] > 0.
+
+    decide : only answer whether the estimate (``ratio``) is at least ``decide``: each probe
+    stops at its first sample over the strict test's thresholds (same verdicts), and the
+    search stops as soon as its answer is settled (:func:`_settled`). ``ratio >= decide`` of
+    the returned search is exactly the full search's answer; its other figures are the
+    bracket at the stop.
+    """
     probes: dict[float, PushOutcome] = {}
     hold = resolving_hold(float(scene.info.get("mass", 0.0)), float(measure), settings)
     settings = settings.with_(hold_s=hold)
 
     def probe(k: float) -> bool:
         if k not in probes:
-            probes[k] = push(scene, settled, point, direction, k * measure, settings)
+            probes[k] = push(scene, settled, point, direction, k * measure, settings, stop_early=decide is not None)
+            if decide is not None and _settled(probes, decide) is not None:
+                raise _Decided
         return probes[k].held
 
+    try:
+        return _search(probe, probes, measure, hold, tol, k_min, k_max)
+    except _Decided:
+        held = [k for k, o in probes.items() if o.held]
+        slipped = [k for k, o in probes.items() if not o.held]
+        lo, hi = max(held, default=0.0), min(slipped, default=float("inf"))
+        ratio = lo if hi == float("inf") else (0.0 if lo == 0.0 else 0.5 * (lo + hi))
+        return BreakingPush(
+            measure=float(measure), k_hold=float(lo), k_slip=float(hi), force=ratio * measure, ratio=ratio,
+            held_09=bool(probes[0.9].held), slipped_11=bool(1.1 in probes and not probes[1.1].held),
+            monotone=not held or not slipped or max(held) < min(slipped),
+            probes=tuple(sorted(probes.items())), hold_s=hold)
+
+
+def _settled(probes: dict, decide: float) -> bool | None:
+    """Whether the full search's estimate will be at least ``decide``, when the probes so far
+    settle it (None when not yet). The search keeps lo = the largest held k and hi = the
+    smallest slipped k; once it has probed 0.9 and 1.1 it only narrows [lo, hi] (every later
+    probe lies inside it, or below 0.9 while nothing held, or above 1.1 while nothing slipped),
+    and its estimate lies in [lo, hi) (lo when nothing slips), or is the midpoint at once
+    where a push held above one that slipped."""
+    if 0.9 not in probes:
+        return None
+    if 1.1 not in probes:  # 0.9 held: every later bracket lies above 0.9
+        return True if probes[0.9].held and decide <= 0.9 else None
+    held = [k for k, o in probes.items() if o.held]
+    slipped = [k for k, o in probes.items() if not o.held]
+    lo, hi = max(held, default=0.0), min(slipped, default=float("inf"))
+    if 0.0 < lo and hi <= lo:  # not monotone: the search ends with the midpoint
+        return 0.5 * (lo + hi) >= decide
+    if lo > 0.0 and decide <= lo:
+        return True
+    if hi <= decide:
+        return False
+    return None
+
+
+def _search(probe, probes: dict, measure: float, hold: float, tol: float, k_min: float,
+            k_max: float) -> BreakingPush:
     held_09 = probe(0.9)
     slipped_11 = not probe(1.1)
     lo = max((k for k, o in probes.items() if o.held), default=0.0)

@@ -36,8 +36,15 @@ class SimSettings:
     object_damping : (N s/m, N m s/rad), force controller only: the fingers also resist
         ``-c_v v - c_w omega`` from the object's MEASURED velocity (stops the drift a pure
         torque-controlled grasp allows; a sensing assumption, stated in the outputs).
-    damp_push : the damper acts during the pushes too (default: during the settle only, so
+    damp_push : the whole damper acts during the pushes too (default: during the settle only, so
         that it cannot slow down a slip the hold test must see).
+    push_damping : (N s/m, N m s/rad), force controller, without ``damp_push``: the damper the
+        fingers realise during the pushes. Default: the settle's rotational part only (no linear
+        part, so the hold time and a sliding slip are as without it). Without it the torque-
+        controlled hand leaves a neutral mode in which object and fingers turn together: on a
+        thin plate pinched along a line (the boomerang) a push well within the friction and
+        torque capacity turned the object by 0.01 rad, by an amount that changed with the
+        timestep and the ramp; with it, 0.0002-0.0005 rad (docs/plan.md).
     kp : [N m/rad] position-servo stiffness of every finger joint; kv : [N m s/rad].
     squeeze : servo only: set point of finger i is offset so that, at the IK pose, its
         joints ask for ``squeeze * J_i^T(-F_i n_i)``: ``squeeze = 1`` presses with F_i.
@@ -76,6 +83,7 @@ class SimSettings:
     control_every: int = 2
     object_damping: tuple[float, float] = (5.0, 0.05)
     damp_push: bool = False
+    push_damping: tuple[float, float] = (0.0, 0.05)
     kp: float = 50.0
     kv: float = 0.5
     squeeze: float = 1.0
@@ -113,10 +121,12 @@ class SimSettings:
             raise InvalidInputError(f"SimSettings.controller must be one of {CONTROLLERS}, got {self.controller!r}")
         if self.hold_test not in ("strict", "hold"):
             raise InvalidInputError(f"SimSettings.hold_test must be 'strict' or 'hold', got {self.hold_test!r}")
-        damp = tuple(self.object_damping) if isinstance(self.object_damping, (tuple, list)) else ()
-        if len(damp) != 2 or not all(isinstance(v, (int, float)) and v >= 0 for v in damp):
-            raise InvalidInputError(
-                f"SimSettings.object_damping must be two numbers >= 0 (N s/m, N m s/rad), got {self.object_damping!r}")
+        for name in ("object_damping", "push_damping"):
+            value = getattr(self, name)
+            damp = tuple(value) if isinstance(value, (tuple, list)) else ()
+            if len(damp) != 2 or not all(isinstance(v, (int, float)) and v >= 0 for v in damp):
+                raise InvalidInputError(
+                    f"SimSettings.{name} must be two numbers >= 0 (N s/m, N m s/rad), got {value!r}")
         if not (isinstance(self.resolution, (int, float)) and 0 <= self.resolution < 1):
             raise InvalidInputError(f"SimSettings.resolution must be in [0, 1), got {self.resolution!r}")
         if not (isinstance(self.max_hold_s, (int, float)) and self.max_hold_s >= self.hold_s):
@@ -128,6 +138,10 @@ class SimSettings:
             raise InvalidInputError(
                 f"SimSettings.collision must be 'auto', 'hull', 'patches' or 'surface', got {self.collision!r}"
             )
+
+    def during_push(self) -> tuple[float, float]:
+        """(N s/m, N m s/rad): the fingers' damper on the object during the pushes."""
+        return tuple(float(v) for v in (self.object_damping if self.damp_push else self.push_damping))
 
     def with_(self, **changes) -> "SimSettings":
         """A copy with ``changes`` applied (validated again)."""

@@ -56,7 +56,9 @@ def assumptions(controllers, settings: SimSettings) -> dict:
     """Controller name -> the sentence of :data:`ASSUMPTIONS` with the settings filled in."""
     cv, cw = settings.object_damping
     period = 1e3 * settings.timestep * settings.control_every
-    when = "during the settle and the pushes" if settings.damp_push else "during the settle (not the pushes)"
+    pv, pw = settings.during_push()
+    when = ("during the settle and the pushes" if settings.damp_push else
+            f"during the settle (during the pushes: {pv:g} N s/m, {pw:g} N m s/rad)")
     return {c: ASSUMPTIONS[c].format(cv=cv, cw=cw, kp=settings.kp, kv=settings.kv, squeeze=settings.squeeze,
                                      period=period, when=when)
             for c in controllers}
@@ -151,6 +153,34 @@ def _record(recorder, step, index, params, row, res, edges) -> None:
         recorder.log_check(index, params, row)
 
 
+def check_point(step, params, settings: SimSettings, *, edges: int = 32, controllers=None, q_prev=None,
+                decide: float | None = None) -> tuple[dict, object, GraspCheck | None]:
+    """One step of a robot sweep checked as :func:`validate_scenario` checks it: the IK (from
+    ``q_prev``, or cold), then :func:`graspsim.physics.check.check_grasp` (``decide``: see
+    there). Returns (its validate.csv row with ``time_s`` and ``cpu_s``, the IK's StepResult
+    when it converged with contacts else None, the check or None)."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    palm = step.palm_pose(params)
+    row: dict = {"converged": False}
+    res = check = None
+    try:
+        points, normals, fr = step.targets(params, palm)
+        hold = (palm[1], palm[0]) if (palm is not None and step.palm.hold) else None
+        out = step.scene.step(list(zip(points, normals)), hold, q_prev, friction=fr[0], measure=False)
+        if out.converged and out.contacts:
+            res = out
+            check = check_grasp(step.scene, res, fr[0], settings, edges=edges, controllers=controllers,
+                                decide=decide)
+            row = check_row(check, res.forces)
+    except ScenarioError:
+        raise
+    except Exception as exc:  # a step the hand cannot take is a flagged row, as in the sweep
+        row = {"converged": False, "error": f"{type(exc).__name__}: {exc}"}
+    row["time_s"] = time.perf_counter() - t0
+    row["cpu_s"] = time.process_time() - c0
+    return row, res, check
+
+
 def validate_scenario(scenario, out, settings: SimSettings | None = None, *, edges: int = 32,
                       every: int = 1, recorder=None, progress: bool = False, controllers=None) -> dict:
     """Run the check on every ``every``-th step of ``scenario`` (a loaded robot scenario) into
@@ -184,25 +214,11 @@ def validate_scenario(scenario, out, settings: SimSettings | None = None, *, edg
         for i, params in enumerate(scenario.sweep.points()):
             if i % every:
                 continue
-            t0, c0 = time.perf_counter(), time.process_time()
-            palm = step.palm_pose(params)
-            row: dict = {"converged": False}
-            try:
-                points, normals, fr = step.targets(params, palm)
-                hold = (palm[1], palm[0]) if (palm is not None and step.palm.hold) else None
-                res = step.scene.step(list(zip(points, normals)), hold, q_prev, friction=fr[0], measure=False)
-                if res.converged and res.contacts:
-                    q_prev = res.q
-                    check = check_grasp(step.scene, res, fr[0], s, edges=edges, controllers=ctrls)
-                    row = check_row(check, res.forces)
-                    if recorder is not None:
-                        _record(recorder, step, i, params, row, res, edges)
-            except ScenarioError:
-                raise
-            except Exception as exc:  # a step the hand cannot take is a flagged row, as in the sweep
-                row = {"converged": False, "error": f"{type(exc).__name__}: {exc}"}
-            row["time_s"] = time.perf_counter() - t0
-            row["cpu_s"] = time.process_time() - c0
+            row, res, check = check_point(step, params, s, edges=edges, controllers=ctrls, q_prev=q_prev)
+            if res is not None:
+                q_prev = res.q
+                if recorder is not None and check is not None:
+                    _record(recorder, step, i, params, row, res, edges)
             rows.append({"step": i, **params, **row})
             w.writerow([format_value(v) for v in (i, *(params[n] for n in names), *(row.get(c) for c in cols))])
             fh.flush()

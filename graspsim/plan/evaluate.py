@@ -121,6 +121,15 @@ class Evaluator:
         row["time_ms"] = 1e3 * (time.perf_counter() - t0)
         return row
 
+    def torque_bound_at(self, palm: dict, grasp: dict) -> float | None:
+        """The joint-torque bound at the fatal spot [N] (:meth:`_torque_bound`) of candidate
+        ``(palm, grasp)`` (evaluated again: cold IK, the same numbers), None when it is not a feasible
+        force-closure grasp."""
+        row = self(palm, grasp)
+        if not (row["feasible"] and row.get("force_closure")):
+            return None
+        return float(row["torque_bound"]) if "torque_bound" in row else self._torque_bound()
+
     def _torque_bound(self) -> float:
         """The largest push at M's fatal spot, along its direction, that the fingers balance within
         their normal bounds F_i AND their joint-torque limits (graspsim.physics.torque_bound, the

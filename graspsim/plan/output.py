@@ -63,7 +63,8 @@ def columns(result, step) -> tuple[str, ...]:
     head = ("eval", "source", "restart", "generation", *result.space.names,
             *(f"palm_{a}" for a in "xyz"), *(f"approach_{a}" for a in "xyz"), *(f"up_{a}" for a in "xyz"),
             "feasible", "why", "score", "measure", "force_closure",
-            *(k for k in ("robust_measure", "torque_bound") if any(k in c for c in result.candidates)))
+            *(k for k in ("robust_measure", "torque_bound") if any(k in c for c in result.candidates)),
+            *(("confirmed",) if result.confirmations else ()))
     rest = tuple(c for c in step.columns if c not in head and c not in TIMING and not c.startswith("palm_"))
     return head + rest
 
@@ -100,7 +101,7 @@ def write_plan(result, evaluator, out: Path, settings: dict) -> dict:
                        comment=comment)
         top.append({"file": name, "measure": c["measure"], "eval": c["eval"],
                     "force_closure": bool(c.get("force_closure")), "penetration": c.get("penetration"),
-                    "values": c["values"]})
+                    "confirmed": c.get("confirmed"), "values": c["values"]})
         files[name] = out / name
     times = np.array([c["time_ms"] for c in result.candidates], float)
     best = result.best
@@ -112,7 +113,8 @@ def write_plan(result, evaluator, out: Path, settings: dict) -> dict:
         "best_robust_measure": None if best is None else best.get("robust_measure"),
         "best_torque_bound": None if best is None else best.get("torque_bound"),
         "best_score": None if best is None else best["score"],
-        "best_scenario": top[0]["file"] if top else None,
+        "best_scenario": top[0]["file"] if top and best is not None else None,
+        "best_confirmed": None if best is None else best.get("confirmed"),
         "best_eval": None if best is None else best["eval"],
         "best_force_closure": None if best is None else bool(best.get("force_closure")),
         "best_penetration": None if best is None else best.get("penetration"),
@@ -127,6 +129,8 @@ def write_plan(result, evaluator, out: Path, settings: dict) -> dict:
         "stop": result.stop,
         "restarts": result.restarts,
         "sweep": result.sweep_best,
+        "confirmation": _confirmation_summary(result, int(settings.get("confirm") or 0),
+                                              float(settings.get("confirm_share") or 0.9)),
         "top": top,
         "space": result.space.describe(),
         "settings": settings,
@@ -139,6 +143,28 @@ def write_plan(result, evaluator, out: Path, settings: dict) -> dict:
     if settings.get("record") and result.top:
         files.update(record_top(result, evaluator, out))
     return files
+
+
+def _confirmation_summary(result, count: int, share: float) -> dict | None:
+    """plan.json's ``confirmation``: what was checked in physics and what came of it."""
+    if not count:
+        return None
+    bu = result.best_unconfirmed
+    return {
+        "what": ("each grasp checked as `graspsim validate` checks its scenario (force-optimal hand, 32-edge M, "
+                 f"strict hold test), answering only whether the breaking push is at least {share:g} x M (M with "
+                 "32 edges, validate's); best first among the distinct feasible force-closure grasps, stopping at "
+                 "the first that holds; a grasp whose joint-torque bound at its fatal spot is below that share of M "
+                 "is skipped (not simulated)"),
+        "count": count, "share": share, "stop": result.confirm_stop,
+        "checked": sum(1 for c in result.confirmations if "skipped" not in c),
+        "skipped": sum(1 for c in result.confirmations if "skipped" in c),
+        "held_eval": None if result.best is None else result.best["eval"],
+        "cpu_s": sum(c["cpu_s"] for c in result.confirmations),
+        "best_unconfirmed": None if bu is None else {"eval": bu["eval"], "measure": bu["measure"],
+                                                     "score": bu["score"], "confirmed": bu.get("confirmed")},
+        "checks": result.confirmations,
+    }
 
 
 def record_top(result, evaluator, out: Path) -> dict:
@@ -177,6 +203,11 @@ def plot_plan(result, path: Path, title: str) -> Path:
     if sb is not None:
         ax.axhline(sb, color="C1", ls="--", lw=1, label="best step of the scenario's sweep")
         ax.axhline(1.2 * sb, color="C1", ls=":", lw=1, label="1.2 x that")
+    for name, ok, mk in (("failed confirmation", False, "x"), ("confirmed: holds 0.9 M in physics", True, "*")):
+        xs = [c["eval"] for c in result.confirmations if bool(c["holds"]) == ok and "skipped" not in c]
+        if xs:
+            ax.plot(xs, [result.candidates[e]["score"] for e in xs], mk, color="C3" if not ok else "C2", ms=8,
+                    label=name)
     ax.set_xlabel("evaluation")
     plain = result.best is None or result.best["score"] == result.best["measure"] and not (
         "robust_measure" in result.best or "torque_bound" in result.best)

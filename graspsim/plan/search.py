@@ -31,6 +31,12 @@ from graspsim.plan.space import SearchSpace, default_space
 SEED_STEPS = 64
 #: generations without improvement before a CMA-ES run restarts
 STALL = 20
+#: default number of best distinct grasps confirmed in physics (graspsim.plan.confirm)
+CONFIRM = 16
+#: at most this many x ``confirm`` distinct grasps are looked at by the confirmation (skipped ones included)
+CONFIRM_SCAN = 4
+#: share of a wall-clock budget kept for the confirmation
+CONFIRM_RESERVE = 0.1
 
 
 @dataclass
@@ -40,10 +46,15 @@ class PlanResult:
     candidates : every evaluated candidate (dicts: ``eval``, ``source``, ``restart``,
     ``generation``, the space's named values, ``palm`` and ``grasp`` tables, and the robot
     step's row with ``feasible``, ``why``, ``score``), in evaluation order.
-    best : the feasible candidate of largest score (M, or the robust M; the earliest on ties), or None.
+    best : the feasible candidate of largest score (M, or the robust M; the earliest on ties), or None;
+    with confirmation (``confirm`` > 0) the best one that held 0.9 M in physics, or None when none did.
     top : the best distinct feasible candidates, best first. wall_s : seconds. cpu_s : CPU
     seconds of this process (worker processes not included).
     files : what was written (name -> path) when an output folder was given.
+    confirmations : the physical checks run (graspsim.plan.confirm.confirm's dicts), in order.
+    confirm_stop : why the confirmation stopped ("held", "count", "budget", "none left" (every grasp
+    looked at was checked or skipped), "none to confirm"; "" when off).
+    best_unconfirmed : the feasible candidate of largest score, whatever its confirmation.
     """
 
     space: SearchSpace
@@ -57,6 +68,9 @@ class PlanResult:
     sweep_best: dict = field(default_factory=dict)
     files: dict = field(default_factory=dict)
     cpu_s: float = 0.0
+    confirmations: list = field(default_factory=list)
+    confirm_stop: str = ""
+    best_unconfirmed: dict | None = None
 
     @property
     def best_measure(self) -> float | None:
@@ -134,12 +148,48 @@ def _distinct_top(feasible: list, space: SearchSpace, k: int, min_distance: floa
     return chosen
 
 
+def _confirm(evaluator, ranked: list, end: float, share: float, count: int) -> tuple[dict | None, list, str]:
+    """Check ``ranked`` (best first) in physics until one holds ``share`` x M, ``count`` have been
+    checked, or the next check would likely end past ``end`` (the longest check so far from now;
+    the first check always runs): (the one that held or None, the checks, why it stopped). A
+    grasp whose joint-torque bound at its fatal spot is below ``share`` x M is not simulated (the
+    torque limits cannot deliver that push): it is recorded as skipped. Each simulated candidate
+    gets ``confirmed``."""
+    from graspsim.plan.confirm import confirm as check
+
+    done: list = []
+    if not ranked:
+        return None, done, "none to confirm"
+    walls = [0.0]
+    for cand in ranked:
+        if len(walls) > count:
+            return None, done, "count"
+        if len(walls) > 1 and time.perf_counter() + max(walls) > end:
+            return None, done, "budget"
+        t0, c0 = time.perf_counter(), time.process_time()
+        tb = evaluator.torque_bound_at(cand["palm"], cand["grasp"]) if "torque_bound" not in cand \
+            else cand["torque_bound"]
+        if tb is not None and tb < share * float(cand["measure"]):
+            done.append({"eval": cand["eval"], "measure": cand["measure"], "holds": False, "torque_bound": tb,
+                         "skipped": f"the joint-torque bound at the fatal spot, {tb:.4g} N, is below {share:g} M",
+                         "cpu_s": time.process_time() - c0, "wall_s": time.perf_counter() - t0})
+            continue
+        res = check(evaluator, cand, share)
+        cand["confirmed"] = bool(res["holds"])
+        done.append(res)
+        walls.append(res["wall_s"])
+        if res["holds"]:
+            return cand, done, "held"
+    return None, done, "count" if len(walls) > count else "none left"
+
+
 def plan_grasp(scenario, out=None, *, evaluations: int | None = None, budget_s: float | None = 60.0,
                seed: int = 0, workers: int = 1, space: SearchSpace | None = None,
                bounds: dict | None = None, fixed: tuple[str, ...] = (), top: int = 5,
                penetration_tol: float = PENETRATION_TOL, seed_sweep: bool = True, progress: bool = False,
                force: bool = False, record: bool = True, robust: float | None = None,
-               torque_bound: bool | str = False) -> PlanResult:
+               torque_bound: bool | str = False, confirm: int = CONFIRM,
+               confirm_reserve_s: float | None = None, confirm_share: float = 0.9) -> PlanResult:
     """Search the palm pose and the grasp parameters of robot ``scenario`` (a loaded scenario
     with [palm] and [grasp], or a path) for the feasible grasp of largest M.
 
@@ -157,6 +207,16 @@ def plan_grasp(scenario, out=None, *, evaluations: int | None = None, budget_s: 
         ``"cap"``: cap each force-closure candidate's score by the joint-torque bound at its fatal
         spot (what ``graspsim validate`` compares the breaking push with where it binds);
         ``"require"``: only grasps whose bound there is at least 0.95 M are feasible.
+    confirm : after the search, check at most this many of the best distinct feasible grasps in
+        physics, best first (graspsim.plan.confirm: ``graspsim validate``'s check, answering only
+        "breaking push >= 0.9 M?"), and stop at the first that holds: it is the best grasp; one
+        that fails is never best (none held: ``best`` is None); a grasp whose joint-torque bound at
+        its fatal spot is below ``confirm_share`` x M is skipped, not simulated (at most
+        :data:`CONFIRM_SCAN` x ``confirm`` grasps are looked at). 0: off. confirm_reserve_s : with
+        ``budget_s``, the seconds of the budget kept for the confirmation (default
+        :data:`CONFIRM_RESERVE` x budget_s): the search stops that much earlier and the
+        confirmation stops at the budget (with ``evaluations`` it is limited by ``confirm`` only).
+        confirm_share : a grasp holds when its breaking push is at least this x M (default 0.9).
     """
     from graspsim.scenario import load_scenario
 
@@ -170,6 +230,13 @@ def plan_grasp(scenario, out=None, *, evaluations: int | None = None, budget_s: 
         raise InvalidInputError(f"workers must be an integer >= 1, got {workers!r}")
     if not isinstance(top, (int, np.integer)) or top < 1:
         raise InvalidInputError(f"top must be an integer >= 1, got {top!r}")
+    if not isinstance(confirm, (int, np.integer)) or isinstance(confirm, bool) or confirm < 0:
+        raise InvalidInputError(f"confirm must be an integer >= 0 (grasps checked in physics), got {confirm!r}")
+    if not (isinstance(confirm_share, (int, float)) and 0 < confirm_share <= 8):
+        raise InvalidInputError(f"confirm_share must be a share of M in (0, 8], got {confirm_share!r}")
+    if confirm_reserve_s is not None and not (isinstance(confirm_reserve_s, (int, float)) and
+                                              math.isfinite(confirm_reserve_s) and confirm_reserve_s >= 0):
+        raise InvalidInputError(f"confirm_reserve_s must be a number of seconds >= 0, got {confirm_reserve_s!r}")
     if isinstance(scenario, (str, Path)):
         scenario = load_scenario(scenario)
     if out is not None:
@@ -182,7 +249,12 @@ def plan_grasp(scenario, out=None, *, evaluations: int | None = None, budget_s: 
     evaluator = Evaluator(scenario, penetration_tol, robust, torque_bound)
     space = space if space is not None else default_space(evaluator.step, bounds, tuple(fixed))
     n_max = int(evaluations) if evaluations is not None else math.inf
-    deadline = math.inf if evaluations is not None else t0 + float(budget_s)
+    end = math.inf if evaluations is not None else t0 + float(budget_s)
+    reserve = 0.0
+    if confirm and evaluations is None:
+        reserve = CONFIRM_RESERVE * float(budget_s) if confirm_reserve_s is None else float(confirm_reserve_s)
+        reserve = min(reserve, float(budget_s))
+    deadline = end - reserve  # the search's own deadline
     candidates: list = []
     state = {"best": None, "stop": ""}
     bar = None
@@ -283,11 +355,19 @@ def plan_grasp(scenario, out=None, *, evaluations: int | None = None, budget_s: 
         pool.close()
         if bar is not None:
             bar.close()
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     feasible = [c for c in candidates if c["feasible"]]
-    result = PlanResult(space=space, candidates=candidates, best=state["best"],
-                        top=_distinct_top(feasible, space, int(top)), seed=int(seed), wall_s=wall,
-                        stop=state["stop"], restarts=restarts, sweep_best=sweep_best, cpu_s=cpu)
+    best, ranked = state["best"], _distinct_top(feasible, space, int(top))
+    confirmations, confirm_stop = [], ""
+    if confirm:
+        fc = [c for c in feasible if c.get("force_closure")]
+        scan = _distinct_top(fc, space, CONFIRM_SCAN * int(confirm))
+        best, confirmations, confirm_stop = _confirm(evaluator, scan, end, float(confirm_share), int(confirm))
+        if best is not None:  # the confirmed grasp first, then the other distinct best ones
+            ranked = [best] + [c for c in ranked if c is not best][: int(top) - 1]
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    result = PlanResult(space=space, candidates=candidates, best=best, top=ranked, seed=int(seed), wall_s=wall,
+                        stop=state["stop"], restarts=restarts, sweep_best=sweep_best, cpu_s=cpu,
+                        confirmations=confirmations, confirm_stop=confirm_stop, best_unconfirmed=state["best"])
     if out is not None:
         from graspsim.plan.output import write_plan
 
@@ -295,5 +375,8 @@ def plan_grasp(scenario, out=None, *, evaluations: int | None = None, budget_s: 
                                   settings={"evaluations": evaluations, "budget_s": budget_s,
                                             "workers": int(workers), "penetration_tol": penetration_tol,
                                             "top": int(top), "record": bool(record), "robust": robust,
-                                            "torque_bound": evaluator.torque})
+                                            "torque_bound": evaluator.torque, "confirm": int(confirm),
+                                            "confirm_share": float(confirm_share),
+                                            "confirm_reserve_s": reserve if confirm and evaluations is None
+                                            else None})
     return result

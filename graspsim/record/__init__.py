@@ -9,12 +9,12 @@ opens them, and refuses to start a viewer that cannot open a window.
 See docs/recording.md.
 """
 
-from graspsim.record.recorder import Recorder, timeline_name
+from graspsim.record.recorder import Recorder, RecordingError, background_available, timeline_name
 from graspsim.record.single import record_grasp
 from graspsim.record.state import StepState, normalise_state, step_state
 from graspsim.record.viewer import resolve_recordings, rerun_executable, spawn_viewer
 
 __all__ = [
-    "Recorder", "StepState", "normalise_state", "record_grasp", "rerun_executable", "resolve_recordings",
+    "Recorder", "RecordingError", "StepState", "background_available", "normalise_state", "record_grasp", "rerun_executable", "resolve_recordings",
     "spawn_viewer", "step_state", "timeline_name",
 ]

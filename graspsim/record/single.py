@@ -17,7 +17,7 @@ def record_grasp(path: str | Path | None, ows, contacts, quality, *, scenario=No
     stream : a rerun gRPC URL to stream the step to live (``path`` None: stream only).
     Returns the files written.
     """
-    rec = Recorder(path, png=png, name=getattr(scenario, "name", None), stream=stream)
+    rec = Recorder(path, png=png, name=getattr(scenario, "name", None), stream=stream, background=False)  # one step: nothing to overlap
     rec.begin(scenario)
     state = {"ows": ows, "contacts": tuple(contacts), "quality": quality, "resistibility": resistibility,
              "edges": edges}

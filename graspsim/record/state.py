@@ -80,3 +80,20 @@ def normalise_state(extra: Mapping | None) -> StepState | None:
     if ("model" in kw) != ("data" in kw):
         raise InvalidInputError("last_state(): give both 'model' and 'data' (the posed MuJoCo scene) or neither")
     return StepState(**kw)
+
+
+@dataclass(frozen=True)
+class PosedGeoms:
+    """Stands in for ``model`` in a state handed to a child process (:mod:`graspsim.record.recorder`):
+    the robot's drawable geoms (:func:`graspsim.record.robot_geoms.robot_geoms`), sent with the
+    first step only (None after it: the writer keeps them)."""
+
+    geoms: list | None
+
+
+@dataclass(frozen=True)
+class GeomPoses:
+    """Stands in for ``data`` beside :class:`PosedGeoms`: the geoms' world poses at this step."""
+
+    translations: np.ndarray  # (n, 3) [m]
+    rotations: np.ndarray     # (n, 3, 3)

@@ -129,7 +129,7 @@ def run_sweep(scenario: Scenario, out: str | Path, *, force: bool = False, progr
         status = f"failed: {exc}"
         raise
     finally:
-        if recorder is not None:
+        if recorder is not None and status != "complete":
             recorded = list(recorder.end() or ())
         meta.update(steps_done=done, status=status, wall_time_s=time.perf_counter() - t0)
         try:
@@ -139,10 +139,15 @@ def run_sweep(scenario: Scenario, out: str | Path, *, force: bool = False, progr
                 raise
 
     written: list[Path] = []
-    if plots and plot is not None:
-        from graspsim.sweep.plots import plot_sweep
+    try:
+        if plots and plot is not None:
+            from graspsim.sweep.plots import plot_sweep
 
-        written.append(plot_sweep(csv_path, scenario, plot, step.units, out))
+            written.append(plot_sweep(csv_path, scenario, plot, step.units, out))
+    finally:
+        # after the plot: a recorder writing beside the sweep (graspsim.record.Recorder) had its time
+        if recorder is not None:
+            recorded = list(recorder.end() or ())
     written += [p for p in recorded if p.suffix == ".png"]
     meta.update(wall_time_s=time.perf_counter() - t0,
                 files=["results.csv", *(p.name for p in written), *(p.name for p in recorded if p.suffix != ".png")])
