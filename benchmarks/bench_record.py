@@ -67,7 +67,7 @@ def breakdown(out: Path) -> None:
     (:class:`graspsim.record.warm_map.WarmMap`, as the recorder computes them), CPU time of this
     process (BLAS on one thread, as in the recorder)."""
     from graspsim import resistibility
-    from graspsim.record import Recorder, warm_map
+    from graspsim.record import Recorder, background_available, warm_map
     from graspsim.record.writer import one_blas_thread
     from graspsim.scenario import load_scenario
     from graspsim.sweep import run_sweep
