@@ -77,9 +77,9 @@ def test_best_rescored_by_graspsim_run(dolphin_plans, tmp_path):
 
 
 def test_infeasible_never_best(tmp_path):
-    """On the lion's sweep the largest M is a grasp whose tips cannot touch their targets:
-    the plan must not report it (nor any other infeasible candidate) as best."""
-    res = plan_grasp(LION, tmp_path / "lion", evaluations=50, seed=0, confirm=0)
+    """On the lion's sweep the largest M is a grasp whose tips cannot touch their targets: with
+    ``touch="target"`` the plan must not report it (nor any other infeasible candidate) as best."""
+    res = plan_grasp(LION, tmp_path / "lion", evaluations=50, seed=0, confirm=0, touch="target")
     infeasible = [c for c in res.candidates if not c["feasible"]]
     assert infeasible and all(c["score"] < INFEASIBLE for c in infeasible)
     measured = [c for c in infeasible if c.get("measure") is not None]
@@ -308,3 +308,32 @@ def test_push_damping_settings():
     for bad in ((1.0,), (0.0, -1.0), "x"):
         with pytest.raises(InvalidInputError, match="push_damping"):
             SimSettings(push_damping=bad)
+
+
+def test_budget_is_the_whole_command():
+    """--budget covers the start-up and the outputs: the planner gets what is left, and a budget the
+    start-up already used up is refused with what it took."""
+    from graspsim.commands.plan import OUTPUT_RESERVE_S, planner_budget, since_start
+
+    started = since_start()
+    assert 0.0 <= started < 3600.0
+    assert planner_budget(60.0, 2.5) == pytest.approx(60.0 - 2.5 - OUTPUT_RESERVE_S)
+    with pytest.raises(InvalidInputError, match="start-up took 2.5 s"):
+        planner_budget(OUTPUT_RESERVE_S + 2.0, 2.5)
+
+
+def test_real_touch_rule_keeps_what_the_target_rule_drops():
+    """The default touch rule: a candidate whose tips land away from their targets is feasible and
+    measured at the real touch (the robot step's contacts); the target rule makes it infeasible;
+    everything else about the candidate is the same."""
+    real, target = Evaluator(load_scenario(LION)), Evaluator(load_scenario(LION), touch="target")
+    # the lion's sweep steps, the plan's seed candidates, include tips that cannot touch their targets
+    res = plan_grasp(LION, None, evaluations=24, seed=0, confirm=0, touch="target", record=False)
+    only_touch = [c for c in res.candidates if str(c["why"]).startswith("untouchable") and ";" not in str(c["why"])]
+    assert only_touch, "the lion's sweep has candidates whose only fault is the touch"
+    for c in only_touch[:3]:
+        a, b = real(c["palm"], c["grasp"]), target(c["palm"], c["grasp"])
+        assert a["feasible"] and not b["feasible"] and "untouchable" in str(b["why"])
+        assert a["measure"] == b["measure"] and a["score"] == a["measure"]
+    with pytest.raises(InvalidInputError, match="touch"):
+        Evaluator(load_scenario(LION), touch="nearby")

@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import os
 
 NAME = "plan"
 HELP = ("Plan a grasp: search the palm pose and the grasp type's parameters of a robot scenario for the "
         "largest M (CMA-ES with restarts); plan.csv, plan.json, plan.png and the best grasps as single-step "
         "scenarios in --out (docs/plan.md).")
+
+#: seconds of a --budget kept for writing the outputs after the search and the confirmation
+#: (plan.csv, the scenario files, plan.json, plan.png, best_map.png, plan.rrd: 2-3 s measured)
+OUTPUT_RESERVE_S = 3.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -17,8 +22,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="stop after this many candidates: the plan is then a function of --seed and "
                              "--evaluations only (reproducible)")
     parser.add_argument("--budget", type=float, default=60.0,
-                        help="wall-clock budget [s], used only without --evaluations (default 60); the count "
-                             "it allows depends on the machine, plan.json records it")
+                        help="wall-clock budget [s] of the whole command, start-up and outputs included, used "
+                             "only without --evaluations (default 60): the search and the confirmation get what "
+                             "is left after the start-up, less %g s kept for writing the outputs; the count it "
+                             "allows depends on the machine, plan.json records it" % OUTPUT_RESERVE_S)
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument("--workers", type=int, default=1,
                         help="evaluating processes (default 1); the plan does not depend on it")
@@ -48,8 +55,37 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rrd", action=argparse.BooleanOptionalAction, default=True,
                         help="also write OUT/plan.rrd (the top grasps posed, coloured by their maps) and "
                              "OUT/best_map.png (default: on)")
+    parser.add_argument("--touch-targets", action="store_true",
+                        help="feasible only where every fingertip touches its grasp-type target within 0.5 mm and "
+                             "3 deg (default: M is measured where the tips really touch, wherever that is; noisy "
+                             "scans rarely let a tip land on a single face's normal)")
     parser.add_argument("--force", action="store_true", help="replace an earlier plan in --out")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+def since_start() -> float:
+    """Seconds since this process started (Linux: /proc), else 0: Python's start-up and imports."""
+    try:
+        with open("/proc/self/stat") as fh:
+            fields = fh.read().rsplit(")", 1)[1].split()
+        with open("/proc/uptime") as fh:
+            up = float(fh.read().split()[0])
+        return max(0.0, up - int(fields[19]) / os.sysconf("SC_CLK_TCK"))   # field 22: starttime
+    except (OSError, ValueError, IndexError, AttributeError):
+        return 0.0
+
+
+def planner_budget(budget: float, started: float) -> float:
+    """The planner's share [s] of a whole-command ``budget``: less what ran before (``started``)
+    and :data:`OUTPUT_RESERVE_S` for the outputs written after it."""
+    from graspsim.errors import InvalidInputError
+
+    left = float(budget) - started - OUTPUT_RESERVE_S
+    if not left > 0:
+        raise InvalidInputError(f"--budget {budget:g} s leaves no time to plan: the start-up took {started:.1f} s "
+                                f"and {OUTPUT_RESERVE_S:g} s are kept for the outputs; give a larger --budget or "
+                                "--evaluations")
+    return left
 
 
 def run(args: argparse.Namespace) -> int:
@@ -58,14 +94,18 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.penetration > 0:
         raise InvalidInputError(f"--penetration must be > 0 [mm], got {args.penetration}")
+    if args.evaluations is None and not args.budget > 0:
+        raise InvalidInputError(f"--budget must be > 0 [s], got {args.budget}")
+    budget = planner_budget(args.budget, since_start()) if args.evaluations is None else None
     bounds, fixed = read_space_file(args.space) if args.space else ({}, ())
     res = plan_grasp(args.scenario, args.out, evaluations=args.evaluations,
-                     budget_s=args.budget if args.evaluations is None else None, seed=args.seed,
+                     budget_s=budget, seed=args.seed,
                      workers=args.workers, bounds=bounds, fixed=fixed, top=args.top,
                      penetration_tol=1e-3 * args.penetration, seed_sweep=not args.no_sweep_seeds,
                      progress=not args.no_progress, force=args.force, record=args.rrd,
                      robust=None if args.robust is None else 1e-3 * args.robust, torque_bound=args.torque_bound or False,
-                     confirm=args.confirm, confirm_reserve_s=args.confirm_reserve)
+                     confirm=args.confirm, confirm_reserve_s=args.confirm_reserve,
+                     touch="target" if args.touch_targets else "real")
     n = res.evaluations
     rate = n / res.wall_s if res.wall_s > 0 else float("nan")
     checked = sum(1 for c in res.confirmations if "skipped" not in c)

@@ -5,12 +5,16 @@ section, read by the same readers as a scenario file (so a candidate written out
 scenario is evaluated bit for bit the same by ``graspsim run``); the robot step starts
 its IK cold from the home pose for every candidate, so a score never depends on which
 candidates were evaluated before it. Feasible: IK converged (which keeps every joint
-inside its range; checked again here), no finger ray missing, no singular finger, every
-fingertip touching its target within tolerance (``touch_ok``) and the robot's worst
-penetration of the object at most ``penetration_tol``. Infeasible candidates score
+inside its range; checked again here), no finger ray missing, no singular finger and the
+robot's worst penetration of the object at most ``penetration_tol``. The contacts of M are
+always where the fingertip spheres really touch the mesh (the robot step's touch fit; the
+IK aims each tip there), so with ``touch="real"`` (the default) a tip that lands a few
+millimetres from its taxonomy target (a noisy scan's jittered face normals, a concavity)
+is feasible, measured at its real touch; ``touch="target"`` also requires every tip to
+touch its target within tolerance (``touch_ok``). Infeasible candidates score
 ``INFEASIBLE - 1000 x violation`` (violation in metres: IK residuals, penetration
-beyond the tolerance, touch errors, 1 plus how far the rays pass from the object for a
-miss), below every feasible M. With ``robust`` = r [m] a feasible candidate scores its
+beyond the tolerance, touch errors with ``touch="target"``, 1 plus how far the rays pass
+from the object for a miss), below every feasible M. With ``robust`` = r [m] a feasible candidate scores its
 worst M over contact-position errors of radius r (graspsim.plan.robust) instead of M;
 with ``torque="cap"`` a force-closure candidate's score is also capped by the joint-torque
 bound at its fatal spot (column ``torque_bound``); with ``torque="require"`` a candidate
@@ -53,11 +57,15 @@ def grasp_table(grasp_type: str, params: dict) -> dict:
             "params": {k: (_floats(v) if np.ndim(v) else float(v)) for k, v in params.items()}}
 
 
+#: the planner's touch rules (Evaluator ``touch``)
+TOUCH_RULES = ("real", "target")
+
+
 class Evaluator:
     """Scores candidates for one scenario: ``Evaluator(scenario)(palm_table, grasp_table) -> dict``."""
 
     def __init__(self, scenario, penetration_tol: float = PENETRATION_TOL, robust: float | None = None,
-                 torque: bool | str = False) -> None:
+                 torque: bool | str = False, touch: str = "real") -> None:
         from graspsim.sweep.robot_step import RobotStep
 
         base = dataclasses.replace(
@@ -75,6 +83,11 @@ class Evaluator:
         self.torque = {False: None, None: None, True: "cap", "cap": "cap", "require": "require"}.get(torque, "?")
         if self.torque == "?":
             raise InvalidInputError(f"torque_bound must be False, True / 'cap' or 'require', got {torque!r}")
+        if touch not in TOUCH_RULES:
+            raise InvalidInputError(f"touch must be one of {TOUCH_RULES}, got {touch!r}")
+        #: "real": measured at the real touch, feasible wherever the tip touches; "target": the tip
+        #: must also touch its taxonomy target within tolerance
+        self.touch = touch
         model = self.step.scene.model
         self._limited = [(model.joint(j).name, float(model.jnt_range[j][0]), float(model.jnt_range[j][1]))
                          for j in range(model.njnt) if model.jnt_limited[j]]
@@ -196,7 +209,7 @@ class Evaluator:
             violation += float(pen) - self.penetration_tol
             why.append(f"penetration {1e3 * float(pen):.2f} mm > {1e3 * self.penetration_tol:g} mm "
                        f"({row.get('penetration_geom', '')})")
-        if row.get("touch_ok") is not None and not row.get("touch_ok"):
+        if self.touch == "target" and row.get("touch_ok") is not None and not row.get("touch_ok"):
             violation += float(row.get("touch_error") or 0.0) + 0.01 * float(row.get("touch_angle") or 0.0)
             why.append(f"untouchable finger(s) {row.get('touch_fingers', '')}")
         if row.get("converged"):

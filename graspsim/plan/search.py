@@ -85,8 +85,8 @@ class PlanResult:
 _WORKER: dict = {}
 
 
-def _init_worker(scenario, penetration_tol, robust, torque) -> None:
-    _WORKER["evaluator"] = Evaluator(scenario, penetration_tol, robust, torque)
+def _init_worker(scenario, penetration_tol, robust, torque, touch) -> None:
+    _WORKER["evaluator"] = Evaluator(scenario, penetration_tol, robust, torque, touch)
 
 
 def _eval_worker(job):
@@ -106,7 +106,7 @@ class _Pool:
             self.executor = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
                                                 initializer=_init_worker,
                                                 initargs=(evaluator.original, evaluator.penetration_tol,
-                                                          evaluator.robust, evaluator.torque))
+                                                          evaluator.robust, evaluator.torque, evaluator.touch))
 
     def map(self, jobs):
         if self.executor is None:
@@ -189,7 +189,8 @@ def plan_grasp(scenario, out=None, *, evaluations: int | None = None, budget_s: 
                penetration_tol: float = PENETRATION_TOL, seed_sweep: bool = True, progress: bool = False,
                force: bool = False, record: bool = True, robust: float | None = None,
                torque_bound: bool | str = False, confirm: int = CONFIRM,
-               confirm_reserve_s: float | None = None, confirm_share: float = 0.9) -> PlanResult:
+               confirm_reserve_s: float | None = None, confirm_share: float = 0.9,
+               touch: str = "real") -> PlanResult:
     """Search the palm pose and the grasp parameters of robot ``scenario`` (a loaded scenario
     with [palm] and [grasp], or a path) for the feasible grasp of largest M.
 
@@ -217,6 +218,9 @@ def plan_grasp(scenario, out=None, *, evaluations: int | None = None, budget_s: 
         :data:`CONFIRM_RESERVE` x budget_s): the search stops that much earlier and the
         confirmation stops at the budget (with ``evaluations`` it is limited by ``confirm`` only).
         confirm_share : a grasp holds when its breaking push is at least this x M (default 0.9).
+    touch : "real" (default): a candidate is measured where its tips really touch and is
+        feasible wherever they touch; "target": every tip must also touch its taxonomy target
+        within 0.5 mm and 3 deg (graspsim.plan.evaluate).
     """
     from graspsim.scenario import load_scenario
 
@@ -246,7 +250,7 @@ def plan_grasp(scenario, out=None, *, evaluations: int | None = None, budget_s: 
     t0, c0 = time.perf_counter(), time.process_time()
     if robust is not None and not (isinstance(robust, (int, float)) and math.isfinite(robust) and robust >= 0):
         raise InvalidInputError(f"robust must be a contact-position error radius >= 0 [m], got {robust!r}")
-    evaluator = Evaluator(scenario, penetration_tol, robust, torque_bound)
+    evaluator = Evaluator(scenario, penetration_tol, robust, torque_bound, touch)
     space = space if space is not None else default_space(evaluator.step, bounds, tuple(fixed))
     n_max = int(evaluations) if evaluations is not None else math.inf
     end = math.inf if evaluations is not None else t0 + float(budget_s)
@@ -375,7 +379,8 @@ def plan_grasp(scenario, out=None, *, evaluations: int | None = None, budget_s: 
                                   settings={"evaluations": evaluations, "budget_s": budget_s,
                                             "workers": int(workers), "penetration_tol": penetration_tol,
                                             "top": int(top), "record": bool(record), "robust": robust,
-                                            "torque_bound": evaluator.torque, "confirm": int(confirm),
+                                            "torque_bound": evaluator.torque, "touch": evaluator.touch,
+                                            "confirm": int(confirm),
                                             "confirm_share": float(confirm_share),
                                             "confirm_reserve_s": reserve if confirm and evaluations is None
                                             else None})
