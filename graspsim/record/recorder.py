@@ -48,6 +48,14 @@ def timeline_name(name: str, unit: str | None) -> str:
     return f"{name}_u{_SAFE.sub('', unit or '')}"
 
 
+def png_file(path: Path | None, png: str | Path | bool | None) -> Path | None:
+    """The PNG a recording writes: ``png`` itself, or ``path`` with suffix ``.png`` for None / True;
+    None for ``png=False`` or without a ``path`` to derive it from."""
+    if png is False or (path is None and png in (None, True)):
+        return None
+    return path.with_suffix(".png") if png in (None, True) else Path(png)
+
+
 def background_available() -> bool:
     """Whether a recording can run in a forked child beside the sweep (``fork`` and more than one CPU)."""
     try:
@@ -98,10 +106,7 @@ class Recorder:
     @property
     def png(self) -> Path | None:
         """The PNG file written at ``end`` (None: none)."""
-        png = self._kwargs["png"]
-        if png is False or (self.path is None and png in (None, True)):
-            return None
-        return self.path.with_suffix(".png") if png in (None, True) else Path(png)
+        return png_file(self.path, self._kwargs["png"])
 
     def _make_writer(self):
         from graspsim.record.writer import Writer

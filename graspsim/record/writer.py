@@ -32,7 +32,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from graspsim.record import geometry as geo
-from graspsim.record.recorder import timeline_name
+from graspsim.record.recorder import png_file, timeline_name
 from graspsim.record.robot_geoms import geom_poses, robot_geoms
 from graspsim.record.state import PosedGeoms, StepState, normalise_state
 
@@ -145,10 +145,7 @@ class Writer:
             raise ValueError("Recorder needs a path, a stream, or both")
         self.path = Path(path) if path is not None else None
         self.stream = stream
-        if png is False or (self.path is None and png in (None, True)):
-            self.png = None
-        else:
-            self.png = self.path.with_suffix(".png") if png in (None, True) else Path(png)
+        self.png = png_file(self.path, png)
         self.compute_map = compute_map
         self.name = name
         self.rec: rr.RecordingStream | None = None
