@@ -15,15 +15,15 @@ def close(a, b, rel=REL):
     return abs(a - b) <= rel * max(abs(a), abs(b), 1e-12)
 
 
-def same(a: g.Quality, b: g.Quality) -> None:
+def same(a: g.Quality, b: g.Quality, rel=REL) -> None:
     assert a.force_closure == b.force_closure
-    assert close(a.value, b.value), (a.value, b.value)
-    assert close(a.helping_total, b.helping_total)
+    assert close(a.value, b.value, rel), (a.value, b.value)
+    assert close(a.helping_total, b.helping_total, rel)
     if a.force_closure:
-        assert close(a.rho_min, b.rho_min)
-        assert np.allclose(a.fatal.force, b.fatal.force, rtol=REL, atol=1e-12 * abs(a.value))
+        assert close(a.rho_min, b.rho_min, rel)
+        assert np.allclose(a.fatal.force, b.fatal.force, rtol=rel, atol=1e-12 * abs(a.value))
     else:
-        assert close(sum(h.magnitude for h in a.helping), sum(h.magnitude for h in b.helping))
+        assert close(sum(h.magnitude for h in a.helping), sum(h.magnitude for h in b.helping), rel)
 
 
 def test_many_equals_single_calls_on_seeded_3d_grasps_both_branches():
@@ -52,6 +52,19 @@ def test_many_equals_single_calls_in_2d():
         assert {q.force_closure for q in many} == {True, False}
         for cs, q in zip(grasps, many):
             same(q, g.grasp_quality(ows, cs))
+
+
+def test_many_moves_a_far_torque_origin_as_single_calls_do():
+    # grasp_quality computes about the box centre when the origin is far (M does not depend on it);
+    # the batch must do the same, not lose digits to the far origin's torques
+    rng = np.random.default_rng(12)
+    mesh = trimesh.creation.torus(0.06, 0.025, major_sections=30, minor_sections=16)
+    far = g.ObjectWrenchSpace.from_mesh(mesh).with_origin([50.0, 20.0, -30.0])
+    grasps = [random_contacts(mesh, rng, 4, mu=(0.6, 1.0)) for _ in range(16)]
+    many = g.grasp_quality_many(far, grasps)
+    assert {q.force_closure for q in many} == {True, False}
+    for cs, q in zip(grasps, many):
+        same(q, g.grasp_quality(far, cs), rel=1e-12)
 
 
 def test_many_on_the_box_hierarchy_path_matches_the_literal_route_both_branches():

@@ -7,6 +7,7 @@ from scipy.spatial import ConvexHull
 
 import graspsim as g
 from graspsim import errors
+from graspsim.measure.baselines import enumerated_ball
 from graspsim.measure.epsilon import _wolfe, epsilon_l1, epsilon_linf
 from graspsim.measure.forces import force_model
 from grasps import SQUARE, meshes, random_contacts
@@ -39,7 +40,8 @@ def test_linf_equals_the_minkowski_enumeration_to_1e9():
         ows = g.ObjectWrenchSpace.from_mesh(mesh)
         for cs, s in fc_grasps(mesh, ows, rng, 2):
             for lam in (None, 0.04):
-                ref = g.inscribed_ball(ows, cs, s, torque_scale=lam)
+                ref = enumerated_ball(ows, cs, s, torque_scale=lam)
+                assert abs(g.inscribed_ball(ows, cs, s, torque_scale=lam) - ref) <= 1e-9 * ref
                 e = epsilon_linf(ows, cs, s, torque_scale=lam)
                 assert e.force_closure and not e.degenerate
                 assert abs(e.value - ref) <= 1e-9 * ref, (name, len(cs), s, e.value, ref)
@@ -48,7 +50,7 @@ def test_linf_equals_the_minkowski_enumeration_to_1e9():
         # not force closure: 0 is on the boundary of H<=, the ball is 0 (as inscribed_ball)
         cs = random_contacts(mesh, rng, 2, mu=(0.05, 0.1))
         if not g.grasp_quality(ows, cs, 4).force_closure:
-            assert epsilon_linf(ows, cs, 4).value == 0.0 == g.inscribed_ball(ows, cs, 4)
+            assert epsilon_linf(ows, cs, 4).value == 0.0 == g.inscribed_ball(ows, cs, 4) == enumerated_ball(ows, cs, 4)
     assert checked >= 16
 
 

@@ -15,6 +15,8 @@ from graspsim.parallel import make_executor, make_jobs, run_sweeps, scenario_has
 from graspsim.parallel.work import Task, chunk_size, chunked, pending_tasks
 from graspsim.scenario import load_scenario
 from graspsim.store import FILENAME, ResultStore
+from graspsim.sweep.chains import chain_length, start_chain
+from graspsim.sweep.measure_step import BATCH
 from graspsim.sweep.step import make_step
 
 TIMING = {"measure_ms", "time_ms"}
@@ -55,7 +57,10 @@ def reference(sc):
     """Plain loop over the scenario's steps: step -> row without timings, or the error type."""
     _, step = make_step(sc)
     out = {}
+    length = chain_length(step)
     for i, p in enumerate(sc.sweep.points()):
+        if i % length == 0:
+            start_chain(step, sc.sweep, i)
         try:
             out[i] = {k: v for k, v in step(p).items() if k not in TIMING}
         except Exception as exc:  # noqa: BLE001
@@ -102,8 +107,10 @@ def test_jobs_dedupe_and_skip_finished(scenarios):
     assert [j.info.name for j in jobs] == ["a", "b"]
     assert jobs[0].info.columns[0] == "measure" and jobs[0].info.parameters == ("s1", "s2")
     tasks = list(pending_tasks(jobs, {jobs[0].hash: set(range(38))}))
-    assert [t.start for t in tasks] == [38, 39, *range(12)]
-    assert all(t.stop == t.start + 1 and t.emit is None for t in tasks)  # stateless steps: chains of one
+    # measure steps run in chains of BATCH steps scored together: a chain with stored steps is
+    # recomputed from its first step, storing only the missing ones
+    assert BATCH == 16
+    assert [(t.start, t.stop, t.emit) for t in tasks] == [(32, 40, (38, 39)), (0, 12, None)]
     assert scenarios[0].sweep.point(38) == dict(list(scenarios[0].sweep.points())[38])
 
 

@@ -94,6 +94,10 @@ def unprivileged():
     if os.geteuid() != 0:
         yield
         return
+    # what the commands import lazily is imported first: nobody may not read root's Python install
+    # (e.g. a pyenv under /root), and that is not what these tests are about
+    import rerun  # noqa: F401
+
     os.setegid(65534)
     os.seteuid(65534)
     try:

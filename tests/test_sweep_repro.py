@@ -23,6 +23,7 @@ from graspsim.parallel.work import pending_tasks
 from graspsim.scenario import load_scenario, parse_scenario
 from graspsim.store import FILENAME, ResultStore
 from graspsim.sweep import read_csv, run_sweep
+from graspsim.sweep.measure_step import BATCH
 
 TESTS = Path(__file__).parent
 TIMING = {"ik_ms", "measure_ms", "time_ms"}
@@ -191,7 +192,7 @@ parameters = [{ name = "s", start = -0.01, stop = 0.01, steps = 1000000000 }]
         tracemalloc.stop()
     assert len(sc.sweep) == job.info.steps_total == 1_000_000_000
     assert peak < 20e6, peak  # a few MB of imports and objects, not 8 GB of points
-    assert last == {"s": 0.01} and (first.start, first.stop) == (0, 1)
+    assert last == {"s": 0.01} and (first.start, first.stop) == (0, BATCH)  # a chain of measure steps
     step = 0.02 / 999_999_999
     assert mid["s"] == 123_456_789 * step + -0.01  # numpy.linspace's formula, value for value
     it = sc.sweep.points()

@@ -1,8 +1,13 @@
 """Classical baselines (paper eq. 5, Figs. 8-9): inscribed ball and volume of the bounded a-GWS.
 
-Both need the hull of ``H<=`` (qhull over the ``(s+1)^n`` Minkowski points), so they
-are for comparison, not for speed. Unlike M, both depend on the torque origin and
-on scale; ``torque_scale`` (a length ``lambda``, metres) divides the torques.
+The volume needs the hull of ``H<=`` (qhull over the ``(s+1)^n`` Minkowski points), so it
+is for comparison, not for speed. The inscribed ball takes the faster of two exact routes:
+that hull where it is small (a planar object, at most :data:`ENUMERATE_AT_MOST` points in
+its 3-D wrench space) and otherwise the support-point search of
+:func:`graspsim.epsilon_linf`, which never forms the ``(s+1)^n`` points (the two agree to
+1e-9: tests/test_epsilon.py; :func:`enumerated_ball` keeps the enumeration as the
+reference). Unlike M, both depend on the torque origin and on scale; ``torque_scale`` (a
+length ``lambda``, metres) divides the torques.
 """
 
 from __future__ import annotations
@@ -49,12 +54,36 @@ def _scaled_points(ows, contacts, edges, torque_scale, surface_tol):
     return V, model, s
 
 
+#: the inscribed ball enumerates the Minkowski points of a planar grasp up to this many (3-D
+#: qhull of them is faster than the search there); 3-D grasps always take the search
+ENUMERATE_AT_MOST = 6561
+
+
 def inscribed_ball(ows, contacts, edges: int = 8, torque_scale: float | None = None, *,
                    surface_tol: float | None = None) -> float:
     """Radius of the largest ball about 0 inside the bounded a-GWS (eq. 5); 0 when not force closure.
 
     surface_tol : as in :func:`~graspsim.grasp_quality` (the contacts are checked against the surface).
+    Exact by either route (module docstring): the enumeration for small planar grasps, else
+    :func:`graspsim.epsilon_linf`'s search (any number of fingers and edges).
     """
+    from graspsim.measure.ows import ObjectWrenchSpace
+
+    if not isinstance(ows, ObjectWrenchSpace):
+        raise InvalidTypeError(f"ows must be an ObjectWrenchSpace, got {type(ows).__name__}")
+    contacts = contact_list(contacts)
+    if torque_scale is not None:
+        torque_length(torque_scale)  # the same error as the enumeration gives
+    if getattr(ows, "dim", None) == 2 and 3 ** len(contacts) <= ENUMERATE_AT_MOST:
+        return enumerated_ball(ows, contacts, edges, torque_scale, surface_tol=surface_tol)
+    from graspsim.measure.epsilon import epsilon_linf
+
+    return float(epsilon_linf(ows, contacts, edges, torque_scale, surface_tol=surface_tol).value)
+
+
+def enumerated_ball(ows, contacts, edges: int = 8, torque_scale: float | None = None, *,
+                    surface_tol: float | None = None) -> float:
+    """:func:`inscribed_ball` by the hull of all ``(s+1)^n`` Minkowski points (the reference route)."""
     V, model, s = _scaled_points(ows, contacts, edges, torque_scale, surface_tol)
     if not force_closure_of(model):
         return 0.0

@@ -66,6 +66,7 @@ def grasp_quality_many(
     near = _q.well_placed(ows)
     if w is not None and near is not ows:
         w = load_about(w, ows.origin, near.origin)
+    ows = near  # as grasp_quality: a far torque origin is moved to the object's box centre
     grasps = [_prefixed(g, _q.contact_list, cs) for g, cs in enumerate(grasps)]
     if not grasps:
         return []

@@ -177,13 +177,15 @@ def dual_simplex(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, activ
     active = np.array(active, dtype=np.int64)
     Binv = inverse
     fresh = True
+    owned = False  # Binv is this call's own array (updated in place; a given inverse is never written)
+    ratio = np.empty(M.shape[1])
     for _ in range(max_pivots):
         if Binv is None:
             try:
                 Binv = np.linalg.inv(M[active])
             except np.linalg.LinAlgError:
                 return None
-            fresh = True
+            fresh, owned = True, True
         z = Binv @ h[active]
         mu = -sign * Binv[cost_row]  # duals of the active rows, >= 0
         if mu.min() < -1e-9:
@@ -191,8 +193,9 @@ def dual_simplex(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, activ
                 return None
             Binv = None  # the updated inverse drifted: check this basis from a fresh one
             continue
-        r = M @ z - h
-        q = int(np.argmax(r))
+        r = M @ z
+        r -= h
+        q = int(r.argmax())
         if r[q] <= eps:
             if not fresh:
                 Binv = None  # confirm the optimum from a fresh inverse
@@ -208,12 +211,18 @@ def dual_simplex(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, activ
             ray[q] = 1.0
             ray[active] = np.maximum(-w, 0.0)
             return "infeasible", ray
-        i = int(np.flatnonzero(pos)[np.argmin(mu[pos] / w[pos])])
+        ratio.fill(np.inf)
+        np.divide(mu, w, out=ratio, where=pos)  # the dual ratios of the rows that may leave
+        i = int(ratio.argmin())  # the first on ties, as over the positive entries alone
         active[i] = q
         # row i of the basis becomes M[q]: inv' = inv - inv[:, i] (w - e_i) / w_i
         col = Binv[:, i] / w[i]
         w[i] -= 1.0
-        Binv = Binv - np.outer(col, w)
+        if owned:
+            Binv -= col[:, None] * w
+        else:
+            Binv = Binv - col[:, None] * w
+            owned = True
         fresh = False
     return None
 

@@ -307,10 +307,21 @@ class ObjectWrenchSpace:
         return int(self.vertices.shape[1])
 
     @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The vertices' bounding box ``(lower, upper)`` corners, metres (cached, read-only)."""
+        if "bounds" not in self._cache:
+            lo, hi = self.vertices.min(0), self.vertices.max(0)
+            lo.setflags(write=False)
+            hi.setflags(write=False)
+            self._cache["bounds"] = (lo, hi)
+        return self._cache["bounds"]
+
+    @property
     def size(self) -> float:
         """Bounding-box diagonal of the object, metres."""
         if "size" not in self._cache:
-            self._cache["size"] = float(np.linalg.norm(self.vertices.max(0) - self.vertices.min(0)))
+            lo, hi = self.bounds
+            self._cache["size"] = float(np.linalg.norm(hi - lo))
         return self._cache["size"]
 
     @property

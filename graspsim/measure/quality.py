@@ -154,7 +154,8 @@ ORIGIN_RANGE_UNSCALED = 1e3
 
 def origin_offset(ows) -> float:
     """Distance of the torque origin from the object's bounding-box centre, in object sizes."""
-    centre = 0.5 * (ows.vertices.max(0) + ows.vertices.min(0))
+    lo, hi = ows.bounds
+    centre = 0.5 * (hi + lo)
     return float(np.linalg.norm(ows.origin - centre)) / max(ows.size, np.finfo(float).tiny)
 
 
@@ -163,7 +164,8 @@ def well_placed(ows: ObjectWrenchSpace) -> ObjectWrenchSpace:
     if origin_offset(ows) <= ORIGIN_RANGE:
         return ows
     if "near_origin" not in ows._cache:
-        ows._cache["near_origin"] = ows.with_origin(0.5 * (ows.vertices.max(0) + ows.vertices.min(0)))
+        lo, hi = ows.bounds
+        ows._cache["near_origin"] = ows.with_origin(0.5 * (hi + lo))
     return ows._cache["near_origin"]
 
 

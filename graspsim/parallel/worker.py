@@ -91,7 +91,7 @@ def run_task(task: Task) -> Iterator[StepOutcome]:
     sweep = _STATE["jobs"][task.scenario_hash].scenario.sweep
     emit = None if task.emit is None else set(task.emit)
     if not isinstance(step, Exception):
-        start_chain(step)
+        start_chain(step, sweep, task.start)
     for k in range(task.start, task.stop):
         if isinstance(step, Exception) and emit is not None and k not in emit:
             continue

@@ -13,6 +13,13 @@ local or Ray, resumed any number of times) give the same numbers. A sweep
 resumed in the middle of a chain recomputes the chain from its first step
 (the rows already stored are not stored again). Steps without
 ``chain_length`` are stateless: chains of one step.
+
+A step may also score a chain's steps together: given ``score_chain(points)``, it gets
+the parameter values of every step of the chain (all of them, from its first step, also
+when a resumed sweep stores only some) right after ``start_chain()``. The measure step
+scores each chain of :data:`graspsim.sweep.measure_step.BATCH` steps with one
+:func:`graspsim.grasp_quality_many` call; as the chain is fixed by the step indices, so
+is every batch, and the numbers stay independent of scheduling.
 """
 
 from __future__ import annotations
@@ -33,8 +40,18 @@ def chain_start(k: int, length: int) -> int:
     return k - k % length
 
 
-def start_chain(step) -> None:
-    """Tell ``step`` a new chain begins (it forgets any warm start); a no-op for stateless steps."""
+def start_chain(step, sweep=None, first: int = 0) -> None:
+    """Tell ``step`` a new chain begins (it forgets any warm start); a no-op for stateless steps.
+
+    sweep, first : the scenario's sweep and the chain's first step; a step with
+    ``score_chain`` then gets the parameter values of the chain's steps (module docstring).
+    """
     begin = getattr(step, "start_chain", None)
     if callable(begin):
         begin()
+    score = getattr(step, "score_chain", None)
+    if sweep is not None and callable(score):
+        if first % chain_length(step):
+            raise ValueError(f"step {first} does not start a chain of {chain_length(step)} steps")
+        stop = min(first + chain_length(step), len(sweep))
+        score([sweep.point(k) for k in range(first, stop)])

@@ -4,7 +4,12 @@ Per step: each contact is placed at its point (moved along its path by the
 sweep parameter), snapped onto the nearest surface point, given the surface's
 outward normal there (unless the file sets one), and the measure M, force
 closure, the fatal spot, the helping force and the inscribed-ball baseline are
-computed. The object wrench space is built once per sweep.
+computed. The object wrench space is built once per sweep. The measure of a
+chain of :data:`BATCH` consecutive steps is computed at once by one
+:func:`graspsim.grasp_quality_many` call when the chain starts (``score_chain``,
+graspsim/sweep/chains.py): the batch is fixed by the step indices, so a step's
+numbers never depend on the worker count or a resume; a step called alone (no
+chain scored) is measured by :func:`graspsim.grasp_quality` (equal to 1e-9).
 """
 
 from __future__ import annotations
@@ -19,6 +24,8 @@ from graspsim.scenario.schema import Scenario
 from graspsim.sweep.step import Value, register_step
 
 AXES = "xyz"
+#: steps per chain, scored together by one grasp_quality_many call
+BATCH = 16
 
 
 def build_ows(scenario: Scenario):
@@ -71,6 +78,38 @@ class MeasureStep:
             **{c: "m" for c in self.columns if c.startswith("c") and c[1:2].isdigit()},
         }
         self._last: dict | None = None
+        #: steps per chain (graspsim/sweep/chains.py): the steps measured together
+        self.chain_length = BATCH
+        self._scored: dict = {}  # parameter values -> Quality, for the chain being run
+
+    def start_chain(self) -> None:
+        """A new chain: forget the last chain's measures."""
+        self._scored = {}
+
+    def score_chain(self, points) -> None:
+        """Measure the steps at parameter values ``points`` (the chain's, in order) with one
+        :func:`graspsim.grasp_quality_many` call. A step whose contacts cannot be placed is left to
+        its own call (which raises its error); if the batch raises, every step is measured alone."""
+        from graspsim import grasp_quality_many
+        from graspsim.errors import GraspsimError
+
+        keys, grasps = [], []
+        for params in points:
+            try:
+                grasps.append(self.contacts(params))
+            except GraspsimError:
+                continue
+            keys.append(self._key(params))
+        m = self.scenario.measure
+        try:
+            qs = grasp_quality_many(self.ows, grasps, edges=m.edges, negative=m.negative, surface_tol=float("inf"))
+        except GraspsimError:
+            return
+        self._scored = dict(zip(keys, qs))
+
+    @staticmethod
+    def _key(params: Mapping[str, float]) -> tuple:
+        return tuple((k, float(v)) for k, v in params.items())
 
     def last_state(self) -> dict | None:
         """What the last call computed, for recordings (graspsim.record.state): ows, contacts, quality."""
@@ -107,7 +146,9 @@ class MeasureStep:
         t0 = time.perf_counter()
         m = self.scenario.measure
         contacts = self.contacts(params)
-        q = grasp_quality(self.ows, contacts, edges=m.edges, negative=m.negative, surface_tol=float("inf"))
+        q = self._scored.get(self._key(params))
+        if q is None:
+            q = grasp_quality(self.ows, contacts, edges=m.edges, negative=m.negative, surface_tol=float("inf"))
         ball = inscribed_ball(self.ows, contacts, edges=m.edges, torque_scale=m.torque_scale)
         self._last = {"ows": self.ows, "contacts": tuple(contacts), "quality": q, "edges": m.edges}
         row: dict[str, Value] = {

@@ -116,7 +116,7 @@ def run_sweep(scenario: Scenario, out: str | Path, *, force: bool = False, progr
                 for i in range(len(scenario.sweep)):
                     params = scenario.sweep.point(i)  # computed from i: no list of points
                     if i % length == 0:
-                        start_chain(step)  # a new warm-start chain, as in graspsim sweep
+                        start_chain(step, scenario.sweep, i)  # a new warm-start chain, as in graspsim sweep
                     row = _row(step, params)
                     _write(fh, writer, [format_value(v) for v in (i, *(params[n] for n in names),
                                                                   *(row.get(c) for c in step.columns))], csv_path)
