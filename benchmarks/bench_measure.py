@@ -32,6 +32,7 @@ import numpy as np  # noqa: E402
 import trimesh  # noqa: E402
 
 import graspsim as g  # noqa: E402
+from graspsim.measure.baselines import enumerated_ball  # noqa: E402
 from graspsim.measure.epsilon import epsilon_l1, epsilon_linf  # noqa: E402
 from graspsim.measure.forces import force_model  # noqa: E402
 from graspsim.measure.reference import rho_lps  # noqa: E402
@@ -299,8 +300,8 @@ def main() -> None:
                 f"({ti / tm:6.1f}x M); Spearman(M, L1) {spearman(M, [e.value for e in l1]):5.2f}, "
                 f"Spearman(M, Linf) {spearman(M, [e.value for e in li]):5.2f}")
         if n == 3:
-            te = medians([lambda cs=cs: g.inscribed_ball(ows, cs) for cs in gr[:3]], 1)
-            line += f"; enumerated Linf (inscribed_ball) {te:.0f} ms"
+            te = medians([lambda cs=cs: enumerated_ball(ows, cs) for cs in gr[:3]], 1)
+            line += f"; Linf by Minkowski enumeration (enumerated_ball) {te:.0f} ms"
         print(line)
         print("     M [N]:   " + " ".join(f"{v:.4f}" for v in M))
         print("     L1:      " + " ".join(f"{e.value:.4f}" for e in l1))

@@ -60,3 +60,32 @@ def test_map_with_box_certification_equals_the_plain_map_both_branches():
             assert abs(np.min(1.0 / boxed) - q.value) <= 1e-9 * q.value
         done[fc] += 1
     assert min(done.values()) >= 2, done
+
+
+def test_facet_scan_finds_the_highest_facet_value_over_the_given_leaves():
+    # positive._raise_by_facet visits leaves by box bound and stops early: it must still return
+    # the maximum of t . d over every point of the given leaves (brute force), for few or many leaves
+    from graspsim.measure.positive import _Policy, _raise_by_facet
+
+    rng = np.random.default_rng(8)
+    for K in (300, 5000, 20000):
+        D = rng.normal(size=(K, 6)) * [1, 1, 1, 0.05, 0.05, 0.05]
+        DT = np.ascontiguousarray(D.T)
+        tree = WrenchTree.build(D)
+        L = len(tree.starts) - 1
+        for trial in range(20):
+            t = rng.normal(size=6)
+            pol = _Policy(t, np.zeros((1, 6)))
+            tb_all = pol.leaf_bounds(tree)[0]
+            n = int(rng.integers(1, L + 1)) if trial % 2 else L
+            leaves = np.sort(rng.choice(L, size=n, replace=False))
+            got = {}
+
+            def raise_low(v, k):
+                got["v"], got["k"] = v, k
+
+            _raise_by_facet(t, tb_all[leaves], leaves, tree, DT, raise_low)
+            pts = tree.points(leaves)
+            vals = t @ DT[:, pts]
+            assert got["v"] == vals.max() and got["k"] in set(pts[vals == vals.max()].tolist())
+            assert abs(got["v"] - t @ DT[:, got["k"]]) <= 1e-14 * abs(got["v"])  # its own value (rounding apart)

@@ -138,27 +138,13 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
                 # lower bound, which only rises, so they can neither raise it nor come back
                 live = np.flatnonzero(leaf_ub > state["low"] * (1.0 + tol.prune))
                 if 4 * live.size > leaf_ub.size:
-                    # its facet bounds every point from below; only leaves whose box lets the
-                    # facet exceed the best lower bound can hold a point that raises it
                     tb, ub_new = pol.leaf_bounds(tree)
-                    thr = state["low"] * (1.0 + tol.prune)
-                    cand = np.flatnonzero(tb + 1e-12 * np.abs(tb) > thr)
-                    if 4 * cand.size > leaf_ub.size:
-                        lo = pol.t @ DT
-                        j = int(np.argmax(lo))
-                        raise_low(lo[j], j)
-                    elif cand.size:
-                        pts = tree.points(cand)
-                        lo = pol.t @ DT[:, pts]
-                        j = int(np.argmax(lo))
-                        raise_low(lo[j], pts[j])
+                    _raise_by_facet(pol.t, tb[live], live, tree, DT, raise_low)
                     leaf_ub = np.minimum(leaf_ub, ub_new)
                 elif live.size:
-                    pts = tree.points(live)
-                    lo = pol.t @ DT[:, pts]
-                    j = int(np.argmax(lo))
-                    raise_low(lo[j], pts[j])
-                    leaf_ub[live] = np.minimum(leaf_ub[live], pol.leaf_bounds(tree, live)[1])
+                    tb, ub_new = pol.leaf_bounds(tree, live)
+                    _raise_by_facet(pol.t, tb, live, tree, DT, raise_low)
+                    leaf_ub[live] = np.minimum(leaf_ub[live], ub_new)
         live = np.flatnonzero(leaf_ub > state["low"] * (1.0 + tol.prune))
         alive = tree.points(live)
         if state["k"] >= 0 and not leaf_ub[tree.leaf_of[state["k"]]] > state["low"] * (1.0 + tol.prune):
@@ -185,6 +171,36 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
         if pol is not None:
             _apply(pol, Da, upper, exact, alive, raise_low)
     return state["low"], state["k"]
+
+
+def _raise_by_facet(t: np.ndarray, tb: np.ndarray, leaves: np.ndarray, tree: WrenchTree, DT: np.ndarray,
+                    raise_low, first: int = 8) -> None:
+    """Raise the best lower bound to the highest facet value ``t . d`` over the points of ``leaves``.
+
+    ``tb`` : each leaf's box bound on that value (``>=`` it at every point of the leaf). The
+    leaves are visited highest box bound first, ``first`` of them, then every other leaf whose
+    box bound exceeds the best value found: the maximum over all the points, with the points of
+    a few leaves touched (the lower bound is valid wherever it is taken; only its height
+    steers the pruning)."""
+    if not leaves.size:
+        return
+    n = min(first, leaves.size)
+    top = np.argpartition(-tb, n - 1)[:n] if n < leaves.size else np.arange(leaves.size)
+    pts = tree.points(leaves[top])
+    lo = t @ DT[:, pts]
+    j = int(np.argmax(lo))
+    best, k = float(lo[j]), int(pts[j])
+    if n < leaves.size:
+        rest = np.ones(leaves.size, dtype=bool)
+        rest[top] = False
+        more = np.flatnonzero(rest & (tb + 1e-12 * np.abs(tb) > best))
+        if more.size:
+            pts = tree.points(leaves[more])
+            lo = t @ DT[:, pts]
+            j = int(np.argmax(lo))
+            if lo[j] > best:
+                best, k = float(lo[j]), int(pts[j])
+    raise_low(best, k)
 
 
 def _point_upper(DT: np.ndarray, Q0: np.ndarray, t: np.ndarray, Q: np.ndarray) -> np.ndarray:
