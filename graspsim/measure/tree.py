@@ -133,6 +133,7 @@ class WrenchTree:
             hi[first:last] = np.maximum.reduceat(Ds, rel, axis=1).T
             first = last
         c, h = (lo + hi) / 2, (hi - lo) / 2
+        order.setflags(write=False)  # points() hands out slices of it
         return cls(order, leaf_of, starts, c, h, np.ascontiguousarray(c.T), np.ascontiguousarray(h.T))
 
     def max_dot(self, Q: np.ndarray) -> np.ndarray:
@@ -141,7 +142,11 @@ class WrenchTree:
 
     def points(self, leaves: np.ndarray) -> np.ndarray:
         """Indices of the points in the given leaves (leaf by leaf, in leaf order)."""
-        leaves = np.sort(np.asarray(leaves, dtype=np.int64))
+        leaves = np.asarray(leaves, dtype=np.int64)
+        if leaves.size == 1:  # one leaf: a slice
+            i = int(leaves.reshape(-1)[0])
+            return self.order[self.starts[i] : self.starts[i + 1]]
+        leaves = np.sort(leaves)
         lens = self.starts[leaves + 1] - self.starts[leaves]
         total = int(lens.sum())
         if total == 0:
