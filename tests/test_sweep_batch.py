@@ -121,3 +121,17 @@ def test_workers_one_process_and_resume_store_the_same_numbers(scenario, tmp_pat
     assert len(cols["measure"]) == first_failed > BATCH
     for k in range(first_failed):
         assert cols["measure"][k] == ref[k]["measure"] and cols["inscribed_ball"][k] == ref[k]["inscribed_ball"]
+
+
+def test_a_failing_batch_leaves_every_step_to_its_own_call(scenario, monkeypatch):
+    def broken(*a, **k):
+        raise RuntimeError("a bug in the batch")
+
+    ref = MeasureStep(scenario)
+    monkeypatch.setattr(g, "grasp_quality_many", broken)
+    step = MeasureStep(scenario)
+    start_chain(step, scenario.sweep, 0)
+    for k in range(BATCH):
+        p = scenario.sweep.point(k)
+        a, b = step(p), ref(p)  # ref: no chain scored, single calls
+        assert {c: v for c, v in a.items() if c not in TIMING} == {c: v for c, v in b.items() if c not in TIMING}

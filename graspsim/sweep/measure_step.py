@@ -80,7 +80,7 @@ class MeasureStep:
         self._last: dict | None = None
         #: steps per chain (graspsim/sweep/chains.py): the steps measured together
         self.chain_length = BATCH
-        self._scored: dict = {}  # parameter values -> Quality, for the chain being run
+        self._scored: dict = {}  # parameter values -> (contacts, Quality), for the chain being run
 
     def start_chain(self) -> None:
         """A new chain: forget the last chain's measures."""
@@ -88,24 +88,24 @@ class MeasureStep:
 
     def score_chain(self, points) -> None:
         """Measure the steps at parameter values ``points`` (the chain's, in order) with one
-        :func:`graspsim.grasp_quality_many` call. A step whose contacts cannot be placed is left to
-        its own call (which raises its error); if the batch raises, every step is measured alone."""
+        :func:`graspsim.grasp_quality_many` call, keeping each step's contacts and quality for its
+        own call. A step whose contacts cannot be placed is left to its own call (which raises its
+        error there, a row of its own); if the batch raises, every step is measured alone."""
         from graspsim import grasp_quality_many
-        from graspsim.errors import GraspsimError
 
         keys, grasps = [], []
         for params in points:
             try:
                 grasps.append(self.contacts(params))
-            except GraspsimError:
+            except Exception:  # noqa: BLE001 - the step's own call raises it again, as its row
                 continue
             keys.append(self._key(params))
         m = self.scenario.measure
         try:
             qs = grasp_quality_many(self.ows, grasps, edges=m.edges, negative=m.negative, surface_tol=float("inf"))
-        except GraspsimError:
+        except Exception:  # noqa: BLE001 - each step's own call then raises (or not) alone
             return
-        self._scored = dict(zip(keys, qs))
+        self._scored = {k: (cs, q) for k, cs, q in zip(keys, grasps, qs)}
 
     @staticmethod
     def _key(params: Mapping[str, float]) -> tuple:
@@ -145,9 +145,11 @@ class MeasureStep:
 
         t0 = time.perf_counter()
         m = self.scenario.measure
-        contacts = self.contacts(params)
-        q = self._scored.get(self._key(params))
-        if q is None:
+        scored = self._scored.get(self._key(params))
+        if scored is not None:  # measured with its chain
+            contacts, q = scored
+        else:
+            contacts = self.contacts(params)
             q = grasp_quality(self.ows, contacts, edges=m.edges, negative=m.negative, surface_tol=float("inf"))
         ball = inscribed_ball(self.ows, contacts, edges=m.edges, torque_scale=m.torque_scale)
         self._last = {"ows": self.ows, "contacts": tuple(contacts), "quality": q, "edges": m.edges}
@@ -166,7 +168,8 @@ class MeasureStep:
             row.update({f"fatal_f{a}": float(v) for a, v in zip(ax, q.fatal.force)})
         for i, c in enumerate(contacts, start=1):
             row.update({f"c{i}_{a}": float(v) for a, v in zip(ax, c.point)})
-        row["time_ms"] = 1e3 * (time.perf_counter() - t0)
+        # a step measured with its chain adds its measure (its own LPs and its share of the batch)
+        row["time_ms"] = 1e3 * (time.perf_counter() - t0 + (q.time_s if scored is not None else 0.0))
         return row
 
 
