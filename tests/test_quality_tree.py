@@ -62,9 +62,10 @@ def test_map_with_box_certification_equals_the_plain_map_both_branches():
     assert min(done.values()) >= 2, done
 
 
-def test_facet_scan_finds_the_highest_facet_value_over_the_given_leaves():
-    # positive._raise_by_facet visits leaves by box bound and stops early: it must still return
-    # the maximum of t . d over every point of the given leaves (brute force), for few or many leaves
+def test_facet_scan_raises_to_the_best_value_of_the_leaves_of_highest_box_bound():
+    # positive._raise_by_facet looks at the `first` given leaves of highest box bound: it must raise
+    # to a value attained at one of their points (a valid lower bound), their best one, and the
+    # box bounds must hold every point's value
     from graspsim.measure.positive import _Policy, _raise_by_facet
 
     rng = np.random.default_rng(8)
@@ -75,8 +76,11 @@ def test_facet_scan_finds_the_highest_facet_value_over_the_given_leaves():
         L = len(tree.starts) - 1
         for trial in range(20):
             t = rng.normal(size=6)
-            pol = _Policy(t, np.zeros((1, 6)))
-            tb_all = pol.leaf_bounds(tree)[0]
+            tb_all = _Policy(t, np.zeros((1, 6))).leaf_bounds(tree)[0]
+            vals_all = t @ DT
+            for leaf in range(L):
+                pts = tree.points(np.array([leaf]))
+                assert vals_all[pts].max() <= tb_all[leaf] + 1e-12 * abs(tb_all[leaf])
             n = int(rng.integers(1, L + 1)) if trial % 2 else L
             leaves = np.sort(rng.choice(L, size=n, replace=False))
             got = {}
@@ -84,8 +88,11 @@ def test_facet_scan_finds_the_highest_facet_value_over_the_given_leaves():
             def raise_low(v, k):
                 got["v"], got["k"] = v, k
 
-            _raise_by_facet(t, tb_all[leaves], leaves, tree, DT, raise_low)
-            pts = tree.points(leaves)
-            vals = t @ DT[:, pts]
-            assert got["v"] == vals.max() and got["k"] in set(pts[vals == vals.max()].tolist())
-            assert abs(got["v"] - t @ DT[:, got["k"]]) <= 1e-14 * abs(got["v"])  # its own value (rounding apart)
+            _raise_by_facet(t, tb_all[leaves], leaves, tree, DT, raise_low, first=8)
+            top = leaves[np.argsort(-tb_all[leaves], kind="stable")[:8]]
+            pts = tree.points(top)
+            assert got["k"] in set(pts.tolist())
+            assert got["v"] == (t @ DT[:, pts]).max()
+            assert abs(got["v"] - t @ DT[:, got["k"]]) <= 1e-14 * abs(got["v"])
+            best = vals_all[tree.points(leaves)].max()
+            assert got["v"] <= best + 1e-14 * abs(best)  # (rounding of another product apart)

@@ -25,6 +25,7 @@ from graspsim.measure.tree import WrenchTree
 _LEAF_ROUNDS = 30  # most exact LPs spent at the leaf level
 _LEAF_PATIENCE = 3  # leaf rounds in a row that may fail to shrink the candidates by 10 %
 _POINT_PHASE = 3000  # go to per-point bounds once this few points are undecided
+_STACKED_AT_MOST = 1 << 20  # entries of the one product that applies the leaf phase's policies
 
 
 class _Policy:
@@ -153,7 +154,13 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
     Da = DT[:, alive]
     upper = (Q0 @ Da).max(axis=0)
     exact = done[alive]  # exact: an LP was solved there, or a basis certifies it (below)
-    first = policies[-8:][::-1]  # the leaf phase's last policies, the newest (highest point) first
+    # the leaf phase's last policies (up to 8), all in one product where it stays small
+    P = len(policies)
+    first = policies[-8:][::-1]  # the newest (highest point) first
+    if first and len(first) * stack["Q"].shape[1] * Da.shape[1] <= _STACKED_AT_MOST:
+        _apply_stacked(stack["t"][P - len(first) : P], stack["Q"][P - len(first) : P], Da, upper, exact, alive,
+                       raise_low)
+        first = []
     while True:
         keep = (upper > state["low"] * (1.0 + tol.prune)) | (alive == state["k"])
         if 10 * int(keep.sum()) < 9 * keep.size:  # compact once a tenth is out (a copy of Da)
@@ -175,13 +182,13 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
 
 def _raise_by_facet(t: np.ndarray, tb: np.ndarray, leaves: np.ndarray, tree: WrenchTree, DT: np.ndarray,
                     raise_low, first: int = 8) -> None:
-    """Raise the best lower bound to the highest facet value ``t . d`` over the points of ``leaves``.
+    """Raise the best lower bound by a new facet: its highest value ``t . d`` over the points of the
+    ``first`` of ``leaves`` whose box bound ``tb`` on it is highest.
 
-    ``tb`` : each leaf's box bound on that value (``>=`` it at every point of the leaf). The
-    leaves are visited highest box bound first, ``first`` of them, then every other leaf whose
-    box bound exceeds the best value found: the maximum over all the points, with the points of
-    a few leaves touched (the lower bound is valid wherever it is taken; only its height
-    steers the pruning)."""
+    Any point's facet value is a valid lower bound on the largest gauge, so which points are
+    looked at decides only how well the bound prunes, never the result; the leaves of the
+    highest box bounds hold the highest values nearly always (looking at every live leaf whose
+    bound exceeds the value found measured slower on every benchmark mesh)."""
     if not leaves.size:
         return
     n = min(first, leaves.size)
@@ -189,18 +196,7 @@ def _raise_by_facet(t: np.ndarray, tb: np.ndarray, leaves: np.ndarray, tree: Wre
     pts = tree.points(leaves[top])
     lo = t @ DT[:, pts]
     j = int(np.argmax(lo))
-    best, k = float(lo[j]), int(pts[j])
-    if n < leaves.size:
-        rest = np.ones(leaves.size, dtype=bool)
-        rest[top] = False
-        more = np.flatnonzero(rest & (tb + 1e-12 * np.abs(tb) > best))
-        if more.size:
-            pts = tree.points(leaves[more])
-            lo = t @ DT[:, pts]
-            j = int(np.argmax(lo))
-            if lo[j] > best:
-                best, k = float(lo[j]), int(pts[j])
-    raise_low(best, k)
+    raise_low(float(lo[j]), int(pts[j]))
 
 
 def _point_upper(DT: np.ndarray, Q0: np.ndarray, t: np.ndarray, Q: np.ndarray) -> np.ndarray:
@@ -212,6 +208,18 @@ def _point_upper(DT: np.ndarray, Q0: np.ndarray, t: np.ndarray, Q: np.ndarray) -
         viol = (Q.reshape(-1, DT.shape[0]) @ DT).reshape(len(t), Q.shape[1], -1).max(axis=1)
         ub = np.minimum(ub, (lo + np.maximum(viol, 0.0)).min(axis=0))
     return ub
+
+
+def _apply_stacked(t: np.ndarray, Q: np.ndarray, Da, upper, exact, alive, raise_low) -> None:
+    """:func:`_apply` for several policies at once: facets ``t`` (P, dw), rows ``Q`` (P, R, dw)
+    (zero rows pad them: ``max(0, .)`` is unchanged), one product for all."""
+    lo = t @ Da  # (P, n)
+    viol = (Q.reshape(-1, Da.shape[0]) @ Da).reshape(len(t), Q.shape[1], -1).max(axis=1)
+    hi = lo + np.maximum(viol, 0.0)
+    np.minimum(upper, hi.min(axis=0), out=upper)
+    exact |= (hi - lo <= tol.certify * np.maximum(np.abs(lo), 1e-300)).any(axis=0)
+    p, j = np.unravel_index(int(np.argmax(lo)), lo.shape)
+    raise_low(lo[p, j], alive[j])
 
 
 def _apply(pol: _Policy, Da, upper, exact, alive, raise_low) -> None:
