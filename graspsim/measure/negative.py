@@ -19,6 +19,7 @@ from graspsim.measure.tree import WrenchTree
 
 NEGATIVE_SETS = ("w1", "full")
 _ADD_PER_ROUND = 64
+_TOP_LEAVES = 16  # leaves priced first in a round (their violated points enter; else every live leaf)
 
 
 def effort_rows(model: ForceModel, negative: str) -> tuple[np.ndarray, np.ndarray]:
@@ -241,7 +242,9 @@ def _helping_dual(model: ForceModel, DT: np.ndarray, tree: WrenchTree | None, st
 
 def _priced(pi: np.ndarray, DT: np.ndarray, in_set: np.ndarray, tree: WrenchTree | None) -> np.ndarray:
     """OWS points outside the set whose reduced cost ``1 - pi . d`` is below ``-1e-12``, most negative first
-    (at most ``_ADD_PER_ROUND``)."""
+    (at most ``_ADD_PER_ROUND``): from the ``_TOP_LEAVES`` live leaves of highest bound when they hold
+    any (any violated cut keeps the method exact), else from every live leaf; none only when no
+    point outside the set is violated (the end of the cutting planes)."""
     if tree is None:
         idx = None
         rc = 1.0 - pi @ DT
@@ -255,6 +258,17 @@ def _priced(pi: np.ndarray, DT: np.ndarray, in_set: np.ndarray, tree: WrenchTree
         live = np.flatnonzero(ub > 1.0 + 1e-12)
         if live.size == 0:
             return live
+        if live.size > _TOP_LEAVES:
+            # the leaves of highest bound first: their violated points, if any, enter this round
+            top = live[np.argpartition(-ub[live], _TOP_LEAVES - 1)[:_TOP_LEAVES]]
+            idx = tree.points(top)
+            rc = 1.0 - pi @ DT[:, idx]
+            rc[in_set[idx]] = np.inf
+            new = np.flatnonzero(rc < -1e-12)
+            if new.size:
+                if new.size > _ADD_PER_ROUND:
+                    new = new[np.argpartition(rc[new], _ADD_PER_ROUND - 1)[:_ADD_PER_ROUND]]
+                return idx[new[np.argsort(rc[new], kind="stable")]]
         if 4 * live.size > ub.size:  # most leaves are candidates: one product over all points is cheaper
             idx = None
             rc = 1.0 - pi @ DT
