@@ -199,6 +199,39 @@ def test_face_index_finds_the_plain_nearest_faces():
         assert dist[i] == pytest.approx(d.min(), abs=1e-15) and d[faces[i]] == pytest.approx(d.min(), abs=1e-15)
 
 
+def test_face_index_splits_long_faces_and_still_finds_the_plain_nearest_faces():
+    # a cylinder's sides are long thin triangles: the index bisects them (piece radius well below
+    # the faces'), and every query is the brute-force answer, ties (points on shared edges and
+    # corners) going to the smallest face id as before
+    from graspsim.measure.geometry import closest_on_segments, closest_on_triangles
+
+    rng = np.random.default_rng(11)
+    mesh = trimesh.creation.cylinder(radius=0.03, height=0.08, sections=120)
+    ows = g.ObjectWrenchSpace.from_mesh(mesh)
+    tree, owner, radius = ows.face_index()
+    tri = ows.vertices[ows.face_vertices]
+    face_r = np.linalg.norm(tri - tri.mean(1, keepdims=True), axis=2).max(1)
+    assert len(owner) > len(tri) and radius < 0.5 * face_r.max()
+    assert np.array_equal(np.unique(owner), np.flatnonzero(ows.face_normals.any(axis=1)))
+    P = np.vstack([rng.normal(scale=0.04, size=(60, 3)), ows.vertices[rng.choice(len(ows.vertices), 20)],
+                   tri[rng.choice(len(tri), 20), :2].mean(1)])  # random, corners, edge midpoints
+    faces, feet, dist = ows.closest_many(P)
+    for i, p in enumerate(P):
+        d = np.linalg.norm(closest_on_triangles(np.repeat(p[None], len(tri), 0), tri) - p, axis=1)
+        assert dist[i] == d.min() and faces[i] == int(np.flatnonzero(d == d.min())[0]), i
+    # planar: a long edge among short ones
+    top = [[0.2 - 0.01 * i, 0.01 + 0.002 * (i % 2)] for i in range(21)]  # short zigzag edges back
+    xy = np.array([[0.0, 0.0], [0.2, 0.0], *top])
+    ows2 = g.ObjectWrenchSpace.from_polygon(xy)
+    _, owner2, _ = ows2.face_index()
+    assert len(owner2) > len(xy)
+    seg = ows2.vertices[ows2.face_vertices]
+    for p in rng.uniform([-0.01, -0.01], [0.21, 0.02], size=(40, 2)):
+        f, foot, _, dd = ows2.closest(p)
+        d = np.linalg.norm(closest_on_segments(np.repeat(p[None], len(seg), 0), seg[:, 0], seg[:, 1]) - p, axis=1)
+        assert dd == d.min() and f == int(np.flatnonzero(d == d.min())[0])
+
+
 def test_face_grouped_hierarchy_holds_whole_faces_and_gives_the_plain_measure():
     rng = np.random.default_rng(8)
     mesh = trimesh.creation.icosphere(3, 0.05)

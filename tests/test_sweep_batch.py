@@ -135,3 +135,30 @@ def test_a_failing_batch_leaves_every_step_to_its_own_call(scenario, monkeypatch
         p = scenario.sweep.point(k)
         a, b = step(p), ref(p)  # ref: no chain scored, single calls
         assert {c: v for c, v in a.items() if c not in TIMING} == {c: v for c, v in b.items() if c not in TIMING}
+
+
+def test_the_baseline_column_can_be_left_out(scenario, tmp_path):
+    import dataclasses
+
+    off = dataclasses.replace(scenario, measure=dataclasses.replace(scenario.measure, inscribed_ball=False))
+    a, b = MeasureStep(scenario), MeasureStep(off)
+    assert "inscribed_ball" in a.columns and "inscribed_ball" not in b.columns
+    assert [c for c in a.columns if c != "inscribed_ball"] == list(b.columns)
+    start_chain(a, scenario.sweep, 0)
+    start_chain(b, off.sweep, 0)
+    for k in range(4):
+        ra, rb = a(scenario.sweep.point(k)), b(off.sweep.point(k))
+        assert "inscribed_ball" not in rb and ra["inscribed_ball"] >= 0
+        assert {c: v for c, v in ra.items() if c not in TIMING | {"inscribed_ball"}} == \
+            {c: v for c, v in rb.items() if c not in TIMING}
+
+
+def test_inscribed_ball_key_is_read_and_checked(tmp_path):
+    from graspsim.scenario import parse_scenario
+
+    base = {"version": 1, "object": {"shape": "rectangle", "params": {"width": 0.1, "height": 0.05}},
+            "contacts": [{"point": [0.0, 0.025]}, {"point": [0.0, -0.025]}]}
+    assert parse_scenario({**base, "measure": {"inscribed_ball": False}}).measure.inscribed_ball is False
+    assert parse_scenario(base).measure.inscribed_ball is True
+    with pytest.raises(g.errors.ScenarioError, match="inscribed_ball.*true or false"):
+        parse_scenario({**base, "measure": {"inscribed_ball": "no"}})

@@ -364,29 +364,22 @@ class ObjectWrenchSpace:
         return int(face[0]), foot[0], self.face_normals[face[0]].copy(), float(dist[0])
 
     def face_index(self):
-        """``(k-d tree over face centroids, face ids, largest face radius)``, built once (degenerate
-        faces left out)."""
+        """``(k-d tree over the index pieces' centroids, the face id of each piece, the largest piece
+        radius)``, built once (degenerate faces left out).
+
+        A piece is a face, or for a face much longer than the mesh's typical face a part of it
+        (:func:`_index_pieces`): long thin faces (a cylinder's sides, an extrusion) would otherwise
+        make every query reach across the object. Queries stay exact: a piece lies in its face,
+        and the distance to a face is the least over its pieces."""
         if "tree" not in self._cache:
             from scipy.spatial import cKDTree
 
             ids = np.flatnonzero(self.face_normals.any(axis=1))
-            cent = np.empty((len(ids), self.dim))
-            r2 = 0.0
-            for s0 in range(0, len(ids), _SLAB):
-                fv = self.face_vertices[ids[s0 : s0 + _SLAB]]
-                corners = [np.take(self.vertices, fv[:, j], axis=0) for j in range(fv.shape[1])]
-                c = cent[s0 : s0 + _SLAB]
-                np.add(corners[0], corners[1], out=c)
-                for x in corners[2:]:
-                    c += x
-                c /= len(corners)
-                for x in corners:
-                    x -= c
-                    r2 = max(r2, float(np.einsum("ij,ij->i", x, x).max()))
-            radius = float(np.sqrt(r2))
+            cent, owner, radius = _index_pieces(self.vertices, self.face_vertices, ids)
+            self._cache["index_split"] = len(owner) > len(ids)
             # an unbalanced tree builds several times faster; queries of several points return
             # sorted candidates, so the results do not depend on the tree's shape
-            self._cache["tree"] = (cKDTree(cent, balanced_tree=False, compact_nodes=False), ids, radius)
+            self._cache["tree"] = (cKDTree(cent, balanced_tree=False, compact_nodes=False), owner, radius)
         return self._cache["tree"]
 
     def near_faces(self, points: np.ndarray, reach) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -398,6 +391,10 @@ class ObjectWrenchSpace:
         cands = tree.query_ball_point(P, reach)
         owner = np.concatenate([np.full(len(c), i, dtype=np.int64) for i, c in enumerate(cands)])
         cand = np.concatenate([np.asarray(c, dtype=np.int64) for c in cands])
+        if self._cache["index_split"] and cand.size:  # pieces of one face: one pair per (point, face)
+            key = owner * (int(ids.max()) + 1) + ids[cand]
+            _, first = np.unique(key, return_index=True)  # sorted by point, then face
+            owner, cand = owner[first], cand[first]
         tri = self.vertices[self.face_vertices[ids[cand]]]
         if self.dim == 3:
             feet = closest_on_triangles(P[owner], tri)
@@ -607,3 +604,82 @@ def _check_mode(points: str) -> None:
     if not isinstance(points, str) or points not in POINT_MODES:
         raise InvalidInputError(f"points must be one of {list(POINT_MODES)}, got {points!r}")
 
+
+
+#: a face whose radius exceeds this many times the mesh's typical face size is split for the index
+_SPLIT_ABOVE = 2.0
+#: the index holds at most this many pieces per face on average (the splitting stops there)
+_PIECES_PER_FACE = 8
+
+
+def _index_pieces(V: np.ndarray, FV: np.ndarray, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Centroids, face ids and the largest radius of the pieces the nearest-face index is built on.
+
+    Every face of ``ids`` is a piece, except faces whose radius (largest distance from the centroid
+    to a corner) exceeds ``_SPLIT_ABOVE`` times the typical face size (``sqrt(area / faces)``;
+    the mean edge length in 2D): those are bisected at their longest edge, again and again, until
+    their pieces are that small or the index holds ``_PIECES_PER_FACE`` pieces per face. Pieces
+    of one face come in a block, faces in ``ids`` order."""
+    k = FV.shape[1]
+    n = len(ids)
+    cent = np.empty((n, V.shape[1]))
+    rad = np.empty(n)
+    size = 0.0
+    for s0 in range(0, n, _SLAB):
+        fv = FV[ids[s0 : s0 + _SLAB]]
+        corners = [np.take(V, fv[:, j], axis=0) for j in range(k)]
+        c = cent[s0 : s0 + _SLAB]
+        np.add(corners[0], corners[1], out=c)
+        for x in corners[2:]:
+            c += x
+        c /= k
+        if k == 3:
+            size += float(np.linalg.norm(np.cross(corners[1] - corners[0], corners[2] - corners[0]), axis=1).sum()) / 2
+        else:
+            size += float(np.linalg.norm(corners[1] - corners[0], axis=1).sum())
+        r2 = np.zeros(len(fv))
+        for x in corners:
+            x -= c
+            np.maximum(r2, np.einsum("ij,ij->i", x, x), out=r2)
+        rad[s0 : s0 + _SLAB] = np.sqrt(r2)
+    typical = (np.sqrt(size / max(n, 1)) if k == 3 else size / max(n, 1))
+    big = np.flatnonzero(rad > _SPLIT_ABOVE * typical) if n else np.zeros(0, dtype=np.int64)
+    if big.size == 0:
+        return cent, ids, float(rad.max()) if n else 0.0
+    target = _SPLIT_ABOVE * typical
+    room = _PIECES_PER_FACE * n - (n - big.size)  # pieces the split faces may become
+    pieces = [V[FV[ids[big], j]] for j in range(k)]  # corners of the pieces being split
+    owner = big.copy()  # index into ids
+    while True:
+        c = sum(pieces) / k
+        r = np.sqrt(np.max([np.einsum("ij,ij->i", x - c, x - c) for x in pieces], axis=0))
+        split = r > target
+        if not split.any() or len(owner) + int(split.sum()) > room:
+            break
+        keep = ~split
+        P = [x[split] for x in pieces]
+        if k == 2:
+            m = (P[0] + P[1]) / 2
+            new = [np.concatenate([P[0], m]), np.concatenate([m, P[1]])]
+        else:
+            A, B, C = P
+            lengths = np.stack([np.einsum("ij,ij->i", B - A, B - A), np.einsum("ij,ij->i", C - B, C - B),
+                                np.einsum("ij,ij->i", A - C, A - C)])
+            e = np.argmax(lengths, axis=0)  # the longest edge: AB, BC or CA
+            Pp = np.where((e == 0)[:, None], A, np.where((e == 1)[:, None], B, C))
+            Qq = np.where((e == 0)[:, None], B, np.where((e == 1)[:, None], C, A))
+            Oo = np.where((e == 0)[:, None], C, np.where((e == 1)[:, None], A, B))
+            m = (Pp + Qq) / 2
+            new = [np.concatenate([Oo, Oo]), np.concatenate([Pp, m]), np.concatenate([m, Qq])]
+        os_ = owner[split]
+        pieces = [np.concatenate([x[keep], y]) for x, y in zip(pieces, new)]
+        owner = np.concatenate([owner[keep], os_, os_])
+    c = sum(pieces) / k
+    r = np.sqrt(np.max([np.einsum("ij,ij->i", x - c, x - c) for x in pieces], axis=0))
+    small = np.ones(n, dtype=bool)
+    small[big] = False
+    at = np.concatenate([np.flatnonzero(small), owner])
+    order = np.argsort(at, kind="stable")  # pieces of a face together, faces in ids order
+    cent_all = np.concatenate([cent[small], c])[order]
+    radius = max(float(rad[small].max()) if small.any() else 0.0, float(r.max()))
+    return cent_all, ids[at[order]], radius

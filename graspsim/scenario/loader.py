@@ -145,7 +145,7 @@ def _object(top: Table, base_dir: Path) -> ObjectSpec:
 
 def _measure(top: Table, dim: int) -> MeasureSpec:
     t = top.table("measure", ("origin", "friction", "max_force", "edges", "points", "torque_scale", "snap_tolerance",
-                                    "negative"))
+                                    "negative", "inscribed_ball"))
     if t is None:
         return MeasureSpec()
     origin = None
@@ -166,6 +166,7 @@ def _measure(top: Table, dim: int) -> MeasureSpec:
         torque_scale=t.number("torque_scale", None, positive=True),
         snap_tolerance=t.number("snap_tolerance", 1e-6, positive=True),
         negative=t.string("negative", "w1", choices=("w1", "full")),
+        inscribed_ball=t.boolean("inscribed_ball", True),
     )
 
 

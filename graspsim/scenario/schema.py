@@ -51,6 +51,8 @@ class MeasureSpec:
     torque_scale : length [m] dividing torques in the inscribed-ball baseline, or None.
     snap_tolerance : the largest distance [m] a contact may lie off the surface (it is moved onto it).
     negative : set used by the negative branch, "w1" (continuous, default) or "full" (eq. 4 literally).
+    inscribed_ball : the measure step (contacts given on the object) computes the eq. 5 baseline
+    column (default); False leaves the column out. The robot step has its own ``[robot] inscribed_ball``.
     """
 
     origin: Vector | None = None
@@ -61,6 +63,7 @@ class MeasureSpec:
     torque_scale: float | None = None
     snap_tolerance: float = 1e-6
     negative: str = "w1"
+    inscribed_ball: bool = True
 
 
 @dataclass(frozen=True)

@@ -3,9 +3,10 @@
 Per step: each contact is placed at its point (moved along its path by the
 sweep parameter), snapped onto the nearest surface point, given the surface's
 outward normal there (unless the file sets one), and the measure M, force
-closure, the fatal spot, the helping force and the inscribed-ball baseline are
-computed. The object wrench space is built once per sweep. The measure of a
-chain of :data:`BATCH` consecutive steps is computed at once by one
+closure, the fatal spot, the helping force and (unless ``[measure] inscribed_ball =
+false``) the inscribed-ball baseline are computed. The object wrench space is built
+once per sweep. The measure of a chain of :data:`BATCH` consecutive steps is computed
+at once by one
 :func:`graspsim.grasp_quality_many` call when the chain starts (``score_chain``,
 graspsim/sweep/chains.py): the batch is fixed by the step indices, so a step's
 numbers never depend on the worker count or a resume; a step called alone (no
@@ -63,8 +64,10 @@ class MeasureStep:
         self.ows = build_ows(scenario)
         d = scenario.dim
         ax = AXES[:d]
+        #: the eq. 5 baseline column ([measure] inscribed_ball, default on)
+        self.ball = bool(scenario.measure.inscribed_ball)
         self.columns: tuple[str, ...] = (
-            "measure", "force_closure", "inscribed_ball", "fatal_face",
+            "measure", "force_closure", *(("inscribed_ball",) if self.ball else ()), "fatal_face",
             *(f"fatal_{a}" for a in ax), *(f"fatal_f{a}" for a in ax),
             "helping_total", "rho_min",
             *(f"c{i}_{a}" for i in range(1, len(scenario.contacts) + 1) for a in ax),
@@ -123,11 +126,15 @@ class MeasureStep:
         """The Contact objects at parameter values ``params``, snapped onto the surface."""
         from graspsim import Contact
 
+        from graspsim.measure.contact import as_vector
+
         out = []
         tol = self.scenario.measure.snap_tolerance
-        for spec in self.scenario.contacts:
-            p = np.asarray(spec.point_at(params), dtype=float)
-            _, foot, normal, dist = self.ows.closest(p)
+        specs = self.scenario.contacts
+        pts = np.array([as_vector(s.point_at(params), "point", (self.scenario.dim,)) for s in specs])
+        faces, feet, dists = self.ows.closest_many(pts)  # every contact in one query
+        for spec, p, face, foot, dist in zip(specs, pts, faces, feet, dists):
+            normal = self.ows.face_normals[face].copy()
             project = spec.path is not None and spec.path.project
             if dist > tol and not project:
                 where = ", ".join(f"{k} = {v:.6g}" for k, v in params.items()) or "no parameters"
@@ -151,16 +158,16 @@ class MeasureStep:
         else:
             contacts = self.contacts(params)
             q = grasp_quality(self.ows, contacts, edges=m.edges, negative=m.negative, surface_tol=float("inf"))
-        ball = inscribed_ball(self.ows, contacts, edges=m.edges, torque_scale=m.torque_scale)
         self._last = {"ows": self.ows, "contacts": tuple(contacts), "quality": q, "edges": m.edges}
         row: dict[str, Value] = {
             "measure": float(q.value),
             "force_closure": bool(q.force_closure),
-            "inscribed_ball": float(ball),
             "helping_total": float(q.helping_total),
             "rho_min": float(q.rho_min),
             "measure_ms": 1e3 * float(q.time_s),
         }
+        if self.ball:
+            row["inscribed_ball"] = float(inscribed_ball(self.ows, contacts, edges=m.edges, torque_scale=m.torque_scale))
         ax = AXES[: self.scenario.dim]
         if q.fatal is not None:
             row["fatal_face"] = int(q.fatal.face)
