@@ -19,7 +19,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from graspsim.parallel.signals import terminate_interrupts
+from graspsim.parallel.signals import held_interrupts, terminate_interrupts
 from graspsim.parallel.work import chunk_size, make_jobs, pending_tasks
 from graspsim.scenario.schema import Scenario
 from graspsim.store.database import ResultStore
@@ -119,11 +119,12 @@ def run_sweeps(scenarios: Iterable[Scenario], out: str | Path, *, executor=None,
                                                                                      executor.workers))
         try:
             for outcome in outcomes:
-                if store.add(outcome):
-                    done += 1
-                    failed += outcome.failed
-                else:
-                    discarded += 1
+                with held_interrupts():  # a stored row and its count together
+                    if store.add(outcome):
+                        done += 1
+                        failed += outcome.failed
+                    else:
+                        discarded += 1
                 bar.update(1)
                 if failed:
                     bar.set_postfix(failed=failed, refresh=False)

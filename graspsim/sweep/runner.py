@@ -98,7 +98,7 @@ def run_sweep(scenario: Scenario, out: str | Path, *, force: bool = False, progr
     _write_meta(meta_path, meta)
 
     from tqdm import tqdm
-    from graspsim.parallel.signals import terminate_interrupts
+    from graspsim.parallel.signals import held_interrupts, terminate_interrupts
 
     t0 = time.perf_counter()
     done = 0
@@ -118,11 +118,13 @@ def run_sweep(scenario: Scenario, out: str | Path, *, force: bool = False, progr
                     if i % length == 0:
                         start_chain(step, scenario.sweep, i)  # a new warm-start chain, as in graspsim sweep
                     row = _row(step, params)
-                    _write(fh, writer, [format_value(v) for v in (i, *(params[n] for n in names),
-                                                                  *(row.get(c) for c in step.columns))], csv_path)
-                    if recorder is not None:
-                        recorder.log_step(i, params, row, _last_state(step))
-                    done += 1
+                    line = [format_value(v) for v in (i, *(params[n] for n in names), *(row.get(c) for c in step.columns))]
+                    # the row, its count and its recording together: meta.json says what the file holds
+                    with held_interrupts():
+                        _write(fh, writer, line, csv_path)
+                        done += 1
+                        if recorder is not None:
+                            recorder.log_step(i, params, row, _last_state(step))
                     bar.update(1)
         status = "complete"
     except Exception as exc:
