@@ -74,7 +74,7 @@ def inscribed_ball(ows, contacts, edges: int = 8, torque_scale: float | None = N
     contacts = contact_list(contacts)
     if torque_scale is not None:
         torque_length(torque_scale)  # the same error as the enumeration gives
-    if getattr(ows, "dim", None) == 2 and 3 ** len(contacts) <= ENUMERATE_AT_MOST:
+    if ows.dim == 2 and 3 ** len(contacts) <= ENUMERATE_AT_MOST:
         return enumerated_ball(ows, contacts, edges, torque_scale, surface_tol=surface_tol)
     from graspsim.measure.epsilon import epsilon_linf
 

@@ -260,28 +260,28 @@ def _priced(pi: np.ndarray, DT: np.ndarray, in_set: np.ndarray, tree: WrenchTree
             return live
         if live.size > _TOP_LEAVES:
             # the leaves of highest bound first: their violated points, if any, enter this round
-            top = live[np.argpartition(-ub[live], _TOP_LEAVES - 1)[:_TOP_LEAVES]]
-            idx = tree.points(top)
-            rc = 1.0 - pi @ DT[:, idx]
-            rc[in_set[idx]] = np.inf
-            new = np.flatnonzero(rc < -1e-12)
+            idx = tree.points(live[np.argpartition(-ub[live], _TOP_LEAVES - 1)[:_TOP_LEAVES]])
+            new = _most_violated(1.0 - pi @ DT[:, idx], in_set[idx])
             if new.size:
-                if new.size > _ADD_PER_ROUND:
-                    new = new[np.argpartition(rc[new], _ADD_PER_ROUND - 1)[:_ADD_PER_ROUND]]
-                return idx[new[np.argsort(rc[new], kind="stable")]]
+                return idx[new]
         if 4 * live.size > ub.size:  # most leaves are candidates: one product over all points is cheaper
             idx = None
             rc = 1.0 - pi @ DT
         else:
             idx = tree.points(live)
             rc = 1.0 - pi @ DT[:, idx]
-    rc[in_set if idx is None else in_set[idx]] = np.inf
-    new = np.flatnonzero(rc < -1e-12)
-    if new.size > _ADD_PER_ROUND:  # the most negative ones (the rest enter later, if at all)
-        new = new[np.argpartition(rc[new], _ADD_PER_ROUND - 1)[:_ADD_PER_ROUND]]
-    if new.size:
-        new = new[np.argsort(rc[new], kind="stable")]
+    new = _most_violated(rc, in_set if idx is None else in_set[idx])
     return new if idx is None else idx[new]
+
+
+def _most_violated(rc: np.ndarray, taken: np.ndarray) -> np.ndarray:
+    """Positions of the reduced costs ``rc`` below ``-1e-12`` not ``taken``, most negative first (at most
+    ``_ADD_PER_ROUND``: the rest enter later, if at all). ``rc`` is overwritten."""
+    rc[taken] = np.inf
+    new = np.flatnonzero(rc < -1e-12)
+    if new.size > _ADD_PER_ROUND:
+        new = new[np.argpartition(rc[new], _ADD_PER_ROUND - 1)[:_ADD_PER_ROUND]]
+    return new[np.argsort(rc[new], kind="stable")] if new.size else new
 
 
 def _rho_cols(DTk: np.ndarray, nrow: int) -> np.ndarray:

@@ -392,7 +392,7 @@ class ObjectWrenchSpace:
         owner = np.concatenate([np.full(len(c), i, dtype=np.int64) for i, c in enumerate(cands)])
         cand = np.concatenate([np.asarray(c, dtype=np.int64) for c in cands])
         if self._cache["index_split"] and cand.size:  # pieces of one face: one pair per (point, face)
-            key = owner * (int(ids.max()) + 1) + ids[cand]
+            key = owner * len(self.face_vertices) + ids[cand]
             _, first = np.unique(key, return_index=True)  # sorted by point, then face
             owner, cand = owner[first], cand[first]
         tri = self.vertices[self.face_vertices[ids[cand]]]
@@ -642,15 +642,14 @@ def _index_pieces(V: np.ndarray, FV: np.ndarray, ids: np.ndarray) -> tuple[np.nd
             x -= c
             np.maximum(r2, np.einsum("ij,ij->i", x, x), out=r2)
         rad[s0 : s0 + _SLAB] = np.sqrt(r2)
-    typical = (np.sqrt(size / max(n, 1)) if k == 3 else size / max(n, 1))
-    big = np.flatnonzero(rad > _SPLIT_ABOVE * typical) if n else np.zeros(0, dtype=np.int64)
+    target = _SPLIT_ABOVE * (np.sqrt(size / max(n, 1)) if k == 3 else size / max(n, 1))
+    big = np.flatnonzero(rad > target)
     if big.size == 0:
         return cent, ids, float(rad.max()) if n else 0.0
-    target = _SPLIT_ABOVE * typical
     room = _PIECES_PER_FACE * n - (n - big.size)  # pieces the split faces may become
     pieces = [V[FV[ids[big], j]] for j in range(k)]  # corners of the pieces being split
     owner = big.copy()  # index into ids
-    while True:
+    while True:  # ends with c, r the centroids and radii of the final pieces
         c = sum(pieces) / k
         r = np.sqrt(np.max([np.einsum("ij,ij->i", x - c, x - c) for x in pieces], axis=0))
         split = r > target
@@ -674,8 +673,6 @@ def _index_pieces(V: np.ndarray, FV: np.ndarray, ids: np.ndarray) -> tuple[np.nd
         os_ = owner[split]
         pieces = [np.concatenate([x[keep], y]) for x, y in zip(pieces, new)]
         owner = np.concatenate([owner[keep], os_, os_])
-    c = sum(pieces) / k
-    r = np.sqrt(np.max([np.einsum("ij,ij->i", x - c, x - c) for x in pieces], axis=0))
     small = np.ones(n, dtype=bool)
     small[big] = False
     at = np.concatenate([np.flatnonzero(small), owner])

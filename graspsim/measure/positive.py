@@ -25,7 +25,6 @@ from graspsim.measure.tree import WrenchTree
 _LEAF_ROUNDS = 30  # most exact LPs spent at the leaf level
 _LEAF_PATIENCE = 3  # leaf rounds in a row that may fail to shrink the candidates by 10 %
 _POINT_PHASE = 3000  # go to per-point bounds once this few points are undecided
-_STACKED_AT_MOST = 1 << 20  # entries of the one product that applies the leaf phase's policies
 
 
 class _Policy:
@@ -154,13 +153,7 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
     Da = DT[:, alive]
     upper = (Q0 @ Da).max(axis=0)
     exact = done[alive]  # exact: an LP was solved there, or a basis certifies it (below)
-    # the leaf phase's last policies (up to 8), all in one product where it stays small
-    P = len(policies)
-    first = policies[-8:][::-1]  # the newest (highest point) first
-    if first and len(first) * stack["Q"].shape[1] * Da.shape[1] <= _STACKED_AT_MOST:
-        _apply_stacked(stack["t"][P - len(first) : P], stack["Q"][P - len(first) : P], Da, upper, exact, alive,
-                       raise_low)
-        first = []
+    first = policies[-8:][::-1]  # the leaf phase's last policies, the newest (highest point) first
     while True:
         keep = (upper > state["low"] * (1.0 + tol.prune)) | (alive == state["k"])
         if 10 * int(keep.sum()) < 9 * keep.size:  # compact once a tenth is out (a copy of Da)
@@ -208,18 +201,6 @@ def _point_upper(DT: np.ndarray, Q0: np.ndarray, t: np.ndarray, Q: np.ndarray) -
         viol = (Q.reshape(-1, DT.shape[0]) @ DT).reshape(len(t), Q.shape[1], -1).max(axis=1)
         ub = np.minimum(ub, (lo + np.maximum(viol, 0.0)).min(axis=0))
     return ub
-
-
-def _apply_stacked(t: np.ndarray, Q: np.ndarray, Da, upper, exact, alive, raise_low) -> None:
-    """:func:`_apply` for several policies at once: facets ``t`` (P, dw), rows ``Q`` (P, R, dw)
-    (zero rows pad them: ``max(0, .)`` is unchanged), one product for all."""
-    lo = t @ Da  # (P, n)
-    viol = (Q.reshape(-1, Da.shape[0]) @ Da).reshape(len(t), Q.shape[1], -1).max(axis=1)
-    hi = lo + np.maximum(viol, 0.0)
-    np.minimum(upper, hi.min(axis=0), out=upper)
-    exact |= (hi - lo <= tol.certify * np.maximum(np.abs(lo), 1e-300)).any(axis=0)
-    p, j = np.unravel_index(int(np.argmax(lo)), lo.shape)
-    raise_low(lo[p, j], alive[j])
 
 
 def _apply(pol: _Policy, Da, upper, exact, alive, raise_low) -> None:

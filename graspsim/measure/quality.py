@@ -152,11 +152,15 @@ ORIGIN_RANGE = 10.0
 ORIGIN_RANGE_UNSCALED = 1e3
 
 
+def box_centre(ows) -> np.ndarray:
+    """The centre of the object's bounding box [m]."""
+    lo, hi = ows.bounds
+    return 0.5 * (hi + lo)
+
+
 def origin_offset(ows) -> float:
     """Distance of the torque origin from the object's bounding-box centre, in object sizes."""
-    lo, hi = ows.bounds
-    centre = 0.5 * (hi + lo)
-    return float(np.linalg.norm(ows.origin - centre)) / max(ows.size, np.finfo(float).tiny)
+    return float(np.linalg.norm(ows.origin - box_centre(ows))) / max(ows.size, np.finfo(float).tiny)
 
 
 def well_placed(ows: ObjectWrenchSpace) -> ObjectWrenchSpace:
@@ -164,8 +168,7 @@ def well_placed(ows: ObjectWrenchSpace) -> ObjectWrenchSpace:
     if origin_offset(ows) <= ORIGIN_RANGE:
         return ows
     if "near_origin" not in ows._cache:
-        lo, hi = ows.bounds
-        ows._cache["near_origin"] = ows.with_origin(0.5 * (hi + lo))
+        ows._cache["near_origin"] = ows.with_origin(box_centre(ows))
     return ows._cache["near_origin"]
 
 

@@ -51,7 +51,7 @@ def start_chain(step, sweep=None, first: int = 0) -> None:
         begin()
     score = getattr(step, "score_chain", None)
     if sweep is not None and callable(score):
-        if first % chain_length(step):
-            raise ValueError(f"step {first} does not start a chain of {chain_length(step)} steps")
-        stop = min(first + chain_length(step), len(sweep))
-        score([sweep.point(k) for k in range(first, stop)])
+        length = chain_length(step)
+        if first % length:
+            raise ValueError(f"step {first} does not start a chain of {length} steps")
+        score([sweep.point(k) for k in range(first, min(first + length, len(sweep)))])
