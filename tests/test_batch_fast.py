@@ -128,7 +128,8 @@ def test_vectorised_dual_simplex_equals_single_lps():
     h = np.concatenate([h, np.full((B, 2 * (n - 1)), 1e3), np.full((B, 1), 1e3)], axis=1)
     start = np.tile(np.concatenate([R + np.arange(n - 1), [M.shape[1] - 1]]), (B, 1))
     eps = np.full(B, 1e-12)
-    act, conv = dual_simplex_many(M, h, n - 1, 1.0, start, eps, 200)
+    found = dual_simplex_many(M, h, n - 1, 1.0, start, eps, 200)
+    act, conv = found.active, found.converged
     assert conv.sum() >= B - 2
     for b in range(B):
         one = dual_simplex(M[b], h[b], n - 1, 1.0, start[b], 1e-12, 200)

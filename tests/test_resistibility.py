@@ -148,11 +148,12 @@ def test_batched_tail_equals_the_plain_lp_loop(monkeypatch, seed, edges):
     np.testing.assert_allclose(maps[10**9].corner[sample], ref, rtol=1e-9)
 
 
-def test_batch_dual_simplex_equals_single_lps():
-    """Many right-hand sides at once, from one dual-feasible start: the optimum of each LP."""
+def test_vectorised_dual_simplex_over_right_hand_sides_equals_single_lps():
+    """Many right-hand sides at once (shared rows), from one dual-feasible start: the optimum of
+    each LP, and the same as the stacked form (the rows repeated per LP) gives."""
     from graspsim.measure.gauge import GaugeSolver
+    from graspsim.measure.lp import dual_simplex_many
     from graspsim.measure.quality import disturbances_t, prepare
-    from graspsim.measure.resistibility import batch_dual_simplex
 
     ows, cs = _tree_route_case(6, 8)
     solver = GaugeSolver(prepare(ows, cs, 8, None))
@@ -160,8 +161,13 @@ def test_batch_dual_simplex_equals_single_lps():
     M = np.hstack([solver.C, -solver.b[:, None]])
     DT = disturbances_t(ows)[:, ::7]
     start = np.tile(solver._active, (DT.shape[1], 1))
-    act, z, conv, piv = batch_dual_simplex(M, -(DT.T @ solver.AGp.T), start)
-    assert conv.all() and piv.max() > 0
+    h = -(DT.T @ solver.AGp.T)
+    found = dual_simplex_many(M, h, solver.m, 1.0, start)
+    act, z, conv, piv = found.active, found.z, found.converged, found.pivots
+    assert conv.all() and piv.max() > 0 and not found.infeasible.any()
+    stacked = dual_simplex_many(np.broadcast_to(M, (len(h),) + M.shape), h, solver.m, 1.0, start)
+    np.testing.assert_array_equal(stacked.converged, conv)  # (the pivots may differ by a degenerate one:
+    np.testing.assert_allclose(stacked.z[:, -1], z[:, -1], rtol=1e-12)  # their residuals round apart)
     one = np.array([solver.solve(DT[:, k]).gamma for k in range(DT.shape[1])])
     np.testing.assert_allclose(z[:, -1], one, rtol=1e-9)
     # each basis it ends on is optimal: primal feasible at its direction (the duals were kept >= 0)

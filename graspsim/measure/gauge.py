@@ -80,10 +80,10 @@ def center_bases(solvers) -> list:
         h = np.stack([r[1] for r in rows])
         start = np.stack([r[2] for r in rows])
         eps = np.array([r[3] for r in rows])
-        act, conv = dual_simplex_many(M, h, m, -1.0, start, eps, _CENTER_PIVOTS)
+        found = dual_simplex_many(M, h, m, -1.0, start, eps, _CENTER_PIVOTS)
         for j, i in enumerate(idx):
-            if conv[j]:
-                out[i] = act[j]
+            if found.converged[j]:
+                out[i] = found.active[j]
     return out
 
 

@@ -5,8 +5,10 @@ from __future__ import annotations
 import os
 import sys
 from contextlib import contextmanager
+from typing import NamedTuple
 
 import numpy as np
+from scipy.linalg.lapack import dgesv as _gesv
 
 from graspsim.errors import SolverError
 
@@ -168,11 +170,16 @@ def dual_simplex(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, activ
     basis of an LP with the same rows is one for any right-hand side). Each pivot brings in the
     most violated row (residual above ``eps``) and takes out the active row of least dual
     ratio; the basis inverse is updated by the row-replacement (Sherman-Morrison) formula and
-    the basis that ends is checked again from a fresh inverse, so a result is what a plain
-    inverse of that basis gives. ``inverse``: ``inv(M[active])`` when known (a basis that ended
-    here before). Returns ``("optimal", active, z, mu, inv(M[active]))``, ``("infeasible", ray)``
-    (a Farkas ray: ``ray >= 0``, ``M^T ray = 0``, ``h . ray < 0``), or None (a singular or
-    not dual-feasible basis, or more than ``max_pivots`` pivots).
+    the basis that ends is checked again from a fresh inverse (duals and residuals), so a
+    result is what a plain inverse of that basis gives. ``inverse``: ``inv(M[active])`` when
+    known (a basis that ended here before). Returns ``("optimal", active, z, mu, inv(M[active]))``,
+    ``("infeasible", ray)`` (a Farkas ray: ``ray >= 0``, ``M^T ray = 0``, ``h . ray < 0``), or
+    None (a singular or not dual-feasible basis, or more than ``max_pivots`` pivots).
+
+    The pivots in between trust the updated inverse (the duals are checked where an inverse is
+    fresh: at the start and at the end); the loop is a few numpy calls on tiny arrays, so it
+    does no more of them than it needs (measured: 15-20 % of an LP's time went to the checks
+    and the inverse's wrapper).
     """
     active = np.array(active, dtype=np.int64)
     Binv = inverse
@@ -181,18 +188,14 @@ def dual_simplex(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, activ
     ratio = np.empty(M.shape[1])
     for _ in range(max_pivots):
         if Binv is None:
-            try:
-                Binv = np.linalg.inv(M[active])
-            except np.linalg.LinAlgError:
+            Binv = _inverse(M[active])
+            if Binv is None:
                 return None
             fresh, owned = True, True
         z = Binv @ h[active]
-        mu = -sign * Binv[cost_row]  # duals of the active rows, >= 0
-        if mu.min() < -1e-9:
-            if fresh:
-                return None
-            Binv = None  # the updated inverse drifted: check this basis from a fresh one
-            continue
+        mu = Binv[cost_row] * -sign  # duals of the active rows, >= 0
+        if fresh and mu.min() < -1e-9:
+            return None
         r = M @ z
         r -= h
         q = int(r.argmax())
@@ -202,8 +205,10 @@ def dual_simplex(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, activ
                 continue
             return "optimal", active, z, mu, Binv
         w = M[q] @ Binv
-        pos = w > 1e-12 * np.abs(w).max()
-        if not pos.any():
+        ratio.fill(np.inf)  # the dual ratios of the rows that may leave (w_i > 0)
+        np.divide(mu, w, out=ratio, where=w > 1e-12 * np.abs(w).max())
+        i = int(ratio.argmin())  # the first on ties, as over the positive entries alone
+        if ratio[i] == np.inf:  # no row may leave: row q cannot be satisfied
             if not fresh:
                 Binv = None
                 continue
@@ -211,69 +216,126 @@ def dual_simplex(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, activ
             ray[q] = 1.0
             ray[active] = np.maximum(-w, 0.0)
             return "infeasible", ray
-        ratio.fill(np.inf)
-        np.divide(mu, w, out=ratio, where=pos)  # the dual ratios of the rows that may leave
-        i = int(ratio.argmin())  # the first on ties, as over the positive entries alone
         active[i] = q
         # row i of the basis becomes M[q]: inv' = inv - inv[:, i] (w - e_i) / w_i
         col = Binv[:, i] / w[i]
         w[i] -= 1.0
         if owned:
-            Binv -= col[:, None] * w
+            Binv -= np.multiply.outer(col, w)
         else:
-            Binv = Binv - col[:, None] * w
+            Binv = Binv - np.multiply.outer(col, w)
             owned = True
         fresh = False
     return None
 
 
-def dual_simplex_many(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, active: np.ndarray,
-                      eps: np.ndarray, max_pivots: int = 60):
-    """:func:`dual_simplex` for many LPs of one shape at once, vectorised over them.
+_EYES: dict = {}
 
-    M : (B, R, n), h : (B, R), active : (B, n) start bases, eps : (B,). The same pivot rule as
-    :func:`dual_simplex`, one pivot of every unfinished LP per step. Returns (active (B, n),
-    converged (B,) bool): converged where the basis ended optimal (primal feasible within
-    ``eps`` from its updated inverse); the caller takes those bases through
-    :func:`dual_simplex` again, which confirms them from a fresh inverse in no pivot (or
-    continues where the updated inverse drifted), so every result is a single LP's result.
+
+def _inverse(B: np.ndarray) -> np.ndarray | None:
+    """``inv(B)`` of a small square matrix by LAPACK's ``gesv`` (B X = I, as ``np.linalg.inv``
+    solves it, without its wrapper's cost: a quarter of the time at n = 4..8), None where singular."""
+    n = B.shape[0]
+    eye = _EYES.get(n)
+    if eye is None:
+        eye = _EYES[n] = np.eye(n)
+    _, _, X, info = _gesv(B, eye)
+    return X if info == 0 else None
+
+
+class ManySolved(NamedTuple):
+    """What :func:`dual_simplex_many` found, one row per LP."""
+
+    active: np.ndarray  #: (B, n) the basis each converged LP ended on (in pivot order); else its start
+    z: np.ndarray  #: (B, n) the basic solutions where converged (else 0)
+    converged: np.ndarray  #: (B,) bool: ended optimal (primal feasible within eps, duals >= 0)
+    pivots: np.ndarray  #: (B,) int: pivots taken to get there
+    infeasible: np.ndarray  #: (B,) bool: no solution, proved by a Farkas ray (see dual_simplex)
+
+
+def dual_simplex_many(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, active: np.ndarray,
+                      eps: np.ndarray | float | None = None, max_pivots: int = 60,
+                      inverse: np.ndarray | None = None) -> ManySolved:
+    """:func:`dual_simplex` for many LPs at once, vectorised over them.
+
+    M : (R, n) rows shared by every LP (many right-hand sides: the resistibility map's points)
+    or (B, R, n) rows of each (many grasps of one shape); h : (B, R); active : (B, n) dual-feasible
+    start bases; eps : (B,) or a scalar, default ``1e-12 max(1, |h_b|)``; inverse : their
+    inverses ``inv(M[active])`` (B, n, n) when known. The same pivot rule as
+    :func:`dual_simplex`, one pivot of every unfinished LP per step, with the inverses updated
+    by the row-replacement formula (so a converged basis may carry rounding a fresh inverse
+    would not: callers that need a single LP's result take it through :func:`dual_simplex`,
+    which confirms it from a fresh inverse). An LP whose start basis is singular or not dual
+    feasible, or that runs out of pivots, is left unconverged.
     """
-    B, R, n = M.shape
-    act = np.array(active, dtype=np.int64)
-    conv = np.zeros(B, dtype=bool)
-    try:
-        Binv = np.linalg.inv(np.take_along_axis(M, act[:, :, None], axis=1))
-    except np.linalg.LinAlgError:
-        return act, conv
-    live = np.arange(B)
+    shared = M.ndim == 2
+    nb, n = np.shape(active)
+    act = np.array(active, dtype=np.int64).reshape(nb, n)
+    z = np.zeros((nb, n))
+    conv = np.zeros(nb, dtype=bool)
+    piv = np.zeros(nb, dtype=np.int64)
+    infeasible = np.zeros(nb, dtype=bool)
+    if nb == 0:
+        return ManySolved(act, z, conv, piv, infeasible)
+    if eps is None:
+        eps = 1e-12 * np.maximum(1.0, np.abs(h).max(axis=1))
+    eps = np.broadcast_to(np.asarray(eps, dtype=float), (nb,))
+    if inverse is None:
+        Binv, good = inverses(M[act] if shared else np.take_along_axis(M, act[:, :, None], axis=1))
+    else:
+        Binv, good = np.array(inverse, dtype=float), np.ones(nb, dtype=bool)
+    live = np.flatnonzero(good)
+    A, B, H, E = act[live], Binv[live], h[live], eps[live]
+    Ml = None if shared else M[live]
     for it in range(max_pivots + 1):
         if live.size == 0:
             break
-        Ml, hl, Al, Bl = M[live], h[live], act[live], Binv
-        mu = -sign * Bl[:, cost_row, :]
+        mu = -sign * B[:, cost_row, :]  # duals of the active rows
         ok = mu.min(axis=1) >= -1e-9
-        z = np.einsum("bij,bj->bi", Bl, np.take_along_axis(hl, Al, axis=1))
-        r = np.einsum("brj,bj->br", Ml, z) - hl
+        zl = np.einsum("bij,bj->bi", B, np.take_along_axis(H, A, axis=1))
+        r = (zl @ M.T if shared else np.einsum("brj,bj->br", Ml, zl)) - H  # feasible where <= eps
         q = np.argmax(r, axis=1)
-        done = ok & (r[np.arange(live.size), q] <= eps[live])
-        conv[live[done]] = True
-        go = ok & ~done
-        if it == max_pivots or not go.any():
+        fin = ok & (r[np.arange(live.size), q] <= E)
+        idx = live[fin]
+        z[idx], conv[idx], act[idx], piv[idx] = zl[fin], True, A[fin], it
+        go = np.flatnonzero(ok & ~fin)
+        if it == max_pivots or go.size == 0:
             break
-        live, q, mu, Bl, Al, Ml = live[go], q[go], mu[go], Bl[go], Al[go], Ml[go]
-        w = np.einsum("bj,bji->bi", Ml[np.arange(live.size), q], Bl)
+        A, B, H, E, q, mu, live = A[go], B[go], H[go], E[go], q[go], mu[go], live[go]
+        if not shared:
+            Ml = Ml[go]
+        w = np.einsum("bj,bji->bi", M[q] if shared else Ml[np.arange(live.size), q], B)  # entering rows
         pos = w > 1e-12 * np.abs(w).max(axis=1, keepdims=True)
-        has = pos.any(axis=1)  # none: infeasible, left to the single route
+        has = pos.any(axis=1)  # none: no solution (a Farkas ray), leave it
+        infeasible[live[~has]] = True
         with np.errstate(divide="ignore", invalid="ignore"):
             out = np.argmin(np.where(pos, mu / w, np.inf), axis=1)
-        live, q, w, out, Bl, Al = live[has], q[has], w[has], out[has], Bl[has], Al[has]
+        A, B, H, E, q, w, out, live = A[has], B[has], H[has], E[has], q[has], w[has], out[has], live[has]
+        if not shared:
+            Ml = Ml[has]
         rows = np.arange(live.size)
-        Al[rows, out] = q
-        act[live] = Al
-        col = Bl[rows, :, out] / w[rows, out][:, None]
+        A[rows, out] = q
+        # row ``out`` of the basis becomes M[q]: B' = B - B[:, out] (w - e_out) / w_out
+        col = B[rows, :, out] / w[rows, out][:, None]
         w[rows, out] -= 1.0
-        Binv = Bl - col[:, :, None] * w[:, None, :]
-    return act, conv
+        B -= col[:, :, None] * w[:, None, :]
+    return ManySolved(act, z, conv, piv, infeasible)
+
+
+def inverses(Ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverses of a stack of square matrices; singular ones flagged False (and left as zeros)."""
+    try:
+        return np.linalg.inv(Ms), np.ones(len(Ms), dtype=bool)
+    except np.linalg.LinAlgError:
+        out = np.zeros_like(Ms)
+        ok = np.zeros(len(Ms), dtype=bool)
+        for i, A in enumerate(Ms):
+            try:
+                out[i] = np.linalg.inv(A)
+                ok[i] = True
+            except np.linalg.LinAlgError:
+                pass
+        return out, ok
 
 
 def _csc(A: np.ndarray):

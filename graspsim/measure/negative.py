@@ -180,12 +180,12 @@ def helping_bases(models, DT: np.ndarray, tree: WrenchTree | None) -> list:
         if len(idx) < 2:
             continue
         rows = [_dual_rows(models[i], DT, tree) for i in idx]
-        act, conv = dual_simplex_many(np.stack([r[0] for r in rows]), np.stack([r[1] for r in rows]),
-                                      DT.shape[0], -1.0, np.stack([r[2] for r in rows]),
-                                      np.array([r[3] for r in rows]), _PIVOTS)
+        found = dual_simplex_many(np.stack([r[0] for r in rows]), np.stack([r[1] for r in rows]),
+                                  DT.shape[0], -1.0, np.stack([r[2] for r in rows]),
+                                  np.array([r[3] for r in rows]), _PIVOTS)
         for j, i in enumerate(idx):
-            if conv[j]:
-                out[i] = act[j]
+            if found.converged[j]:
+                out[i] = found.active[j]
     return out
 
 

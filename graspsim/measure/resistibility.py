@@ -5,8 +5,8 @@ Exact at every face corner: each exact LP's optimal basis stays optimal over a c
 of directions, so one matrix product certifies every OWS point in that cone
 (see :mod:`graspsim.measure.gauge`); LPs are solved only where no known basis covers.
 Once the cones met get small, the points left solve their LPs together
-(:func:`batch_dual_simplex`: the dual simplex vectorised over points), each ending on an
-optimal basis too.
+(:func:`graspsim.measure.lp.dual_simplex_many`: the dual simplex vectorised over points),
+each ending on an optimal basis too.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from graspsim.measure.gauge import GaugeSolver, Solved
+from graspsim.measure.lp import dual_simplex_many, inverses
 from graspsim.measure.ows import ObjectWrenchSpace
 from graspsim.measure.quality import disturbances_t, prepare, wrench_tree
 from graspsim.measure.tolerances import tol
@@ -73,7 +74,7 @@ def corner_gauges(solver: GaugeSolver, DT: np.ndarray, fc: bool = True, tree: Wr
     leaves the cone's boundary crosses are tested point by point. The points settled,
     and the order of the LPs, are those of the plain route, until the LPs' cones get
     small: once the last LPs settle fewer than :data:`BATCH_BELOW` points each, the rest
-    solve their LPs together (:func:`batch_dual_simplex`, each from
+    solve their LPs together (:func:`graspsim.measure.lp.dual_simplex_many`, each from
     the found basis with the largest lower bound ``T[m] . d``); each still ends on an
     optimal basis, so the values are the same to rounding (a point the batch leaves, rare,
     gets its own LP).
@@ -240,14 +241,14 @@ BLOCK = 2_000_000
 
 def _batch_rest(solver: GaugeSolver, DT: np.ndarray, gamma: np.ndarray, decided: np.ndarray, found, bases,
                 fc: bool = True) -> None:
-    """Settle the undecided points by :func:`batch_dual_simplex`, each from the found basis with the
+    """Settle the undecided points by :func:`graspsim.measure.lp.dual_simplex_many`, each from the found basis with the
     largest lower bound ``T[m] . d`` (weak duality: the best guess of its optimal basis). Not force
     closure (``fc=False``): a point whose LP the dual simplex proves infeasible (the entering row has
     no positive entry: a Farkas ray, as :meth:`GaugeSolver._dual_simplex` returns) gets ``rho = 0``."""
     m = solver.m
     M = np.hstack([solver.C, -solver.b[:, None]])
     acts = np.array([r for _, r in found])
-    Binv, ok = _inverses(M[acts])
+    Binv, ok = inverses(M[acts])
     ok &= (-Binv[:, m, :]).min(axis=1) >= -1e-9
     valid = np.flatnonzero(ok)
     if valid.size == 0:
@@ -259,7 +260,8 @@ def _batch_rest(solver: GaugeSolver, DT: np.ndarray, gamma: np.ndarray, decided:
     for a in range(0, todo.size, BATCH_BLOCK):
         part, sp = todo[a:a + BATCH_BLOCK], st[a:a + BATCH_BLOCK]
         h = -(DT[:, part].T @ solver.AGp.T)
-        act, z, conv, _, infeasible = batch_dual_simplex(M, h, acts[sp], Binv[sp], farkas=True)
+        found = dual_simplex_many(M, h, m, 1.0, acts[sp], None, MAX_PIVOTS, Binv[sp])
+        act, z, conv, infeasible = np.sort(found.active, axis=1), found.z, found.converged, found.infeasible
         gamma[part[conv]] = z[conv, m]
         decided[part[conv]] = True
         if not fc:
@@ -267,88 +269,6 @@ def _batch_rest(solver: GaugeSolver, DT: np.ndarray, gamma: np.ndarray, decided:
             decided[part[infeasible]] = True
         if bases is not None:
             bases[part[conv]] = act[conv]
-
-
-def batch_dual_simplex(M: np.ndarray, h: np.ndarray, start: np.ndarray, Binv: np.ndarray | None = None,
-                       max_pivots: int = MAX_PIVOTS, farkas: bool = False):
-    """``min t  s.t.  M z <= h_k`` for many right-hand sides at once, by the dual simplex.
-
-    M : (R, m + 1) rows in ``z = (y', t)``; h : (n, R) one right-hand side per row;
-    start : (n, m + 1) active rows of a dual-feasible basis per right-hand side; Binv : their
-    inverses ``inv(M[start])`` (n, m + 1, m + 1), computed when not given. The costs do not
-    depend on ``h``, so a basis whose duals are >= 0 stays dual feasible; each pivot brings
-    in the most violated row and takes out the active row of least dual ratio, as
-    :meth:`GaugeSolver._dual_simplex` does for one ``h``; the inverse is updated by the
-    row-replacement (Sherman-Morrison) formula. Returns (active rows (n, m + 1) sorted,
-    z (n, m + 1), converged (n,) bool, pivots (n,) int): converged where the basis ended
-    primal feasible (an optimal basis, ``gamma = z[:, m]``); not where a basis was singular
-    or not dual feasible, the LP had no solution, or ``max_pivots`` ran out. ``farkas=True``
-    adds a fifth output, infeasible (n,) bool: where the LP has no solution, proved by a
-    Farkas ray (the entering row ``q`` has no positive entry ``w`` in the basis: ``ray = e_q +
-    max(-w, 0)`` on the active rows is >= 0 with ``M^T ray = 0`` and ``h . ray < 0``).
-    """
-    n, m1 = start.shape
-    m = m1 - 1
-    act = np.array(start, dtype=np.int64)
-    z = np.zeros((n, m1))
-    conv = np.zeros(n, dtype=bool)
-    piv = np.zeros(n, dtype=np.int64)
-    infeasible = np.zeros(n, dtype=bool)
-    if n == 0:
-        return (act, z, conv, piv, infeasible) if farkas else (act, z, conv, piv)
-    if Binv is None:
-        Binv, good = _inverses(M[act])
-    else:
-        Binv, good = np.array(Binv, dtype=float), np.ones(n, dtype=bool)
-    eps = 1e-12 * np.maximum(1.0, np.abs(h).max(axis=1))
-    live = np.flatnonzero(good)
-    A, B, Hl, E = act[live], Binv[live], h[live], eps[live]
-    for it in range(max_pivots + 1):
-        if live.size == 0:
-            break
-        mu = -B[:, m, :]                                         # duals of the active rows
-        ok = mu.min(axis=1) >= -1e-9
-        zl = np.einsum("nij,nj->ni", B, np.take_along_axis(Hl, A, axis=1))
-        r = zl @ M.T - Hl                                        # row residuals, feasible where <= eps
-        q = np.argmax(r, axis=1)
-        fin = ok & (r[np.arange(live.size), q] <= E)
-        idx = live[fin]
-        z[idx], conv[idx], act[idx], piv[idx] = zl[fin], True, A[fin], it
-        go = np.flatnonzero(ok & ~fin)
-        if it == max_pivots or go.size == 0:
-            break
-        A, B, Hl, E, q, mu, live = A[go], B[go], Hl[go], E[go], q[go], mu[go], live[go]
-        w = np.einsum("nj,nji->ni", M[q], B)                    # the entering row in the basis
-        pos = w > 1e-12 * np.abs(w).max(axis=1, keepdims=True)
-        has = pos.any(axis=1)                                    # none: no solution (Farkas), leave it
-        infeasible[live[~has]] = True
-        with np.errstate(divide="ignore", invalid="ignore"):
-            out = np.argmin(np.where(pos, mu / w, np.inf), axis=1)
-        A, B, Hl, E, q, w, out, live = A[has], B[has], Hl[has], E[has], q[has], w[has], out[has], live[has]
-        rows = np.arange(live.size)
-        A[rows, out] = q
-        # row ``out`` of the basis becomes M[q]: B' = B - B[:, out] (w - e_out) / w_out
-        col = B[rows, :, out] / w[rows, out][:, None]
-        w[rows, out] -= 1.0
-        B -= col[:, :, None] * w[:, None, :]
-    act.sort(axis=1)
-    return (act, z, conv, piv, infeasible) if farkas else (act, z, conv, piv)
-
-
-def _inverses(Ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Inverses of a stack of square matrices; singular ones flagged False (and left as zeros)."""
-    try:
-        return np.linalg.inv(Ms), np.ones(len(Ms), dtype=bool)
-    except np.linalg.LinAlgError:
-        out = np.zeros_like(Ms)
-        ok = np.zeros(len(Ms), dtype=bool)
-        for i, A in enumerate(Ms):
-            try:
-                out[i] = np.linalg.inv(A)
-                ok[i] = True
-            except np.linalg.LinAlgError:
-                pass
-        return out, ok
 
 
 def resistibility(ows: ObjectWrenchSpace, contacts, edges: int = 8, *, surface_tol=None) -> Resistibility:

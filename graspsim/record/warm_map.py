@@ -17,7 +17,7 @@ row set) it had at the previous step:
    direction per old basis solves its LP (step 3's solver), and the other failed
    directions of that old basis are tested on the basis it found, one product per basis;
 3. the directions left solve their gauge LPs together:
-   :func:`graspsim.measure.resistibility.batch_dual_simplex`, each from its start basis,
+   :func:`graspsim.measure.lp.dual_simplex_many`, each from its start basis,
    with the pivots of :meth:`graspsim.measure.gauge.GaugeSolver.solve`'s dual simplex
    (most violated row in, least dual ratio out), ending on an optimal basis. A direction
    it leaves (a singular basis, :data:`graspsim.measure.resistibility.MAX_PIVOTS` pivots)
@@ -38,8 +38,9 @@ import time
 import numpy as np
 
 from graspsim.measure.gauge import GaugeSolver, Solved
+from graspsim.measure.lp import dual_simplex_many, inverses
 from graspsim.measure.quality import disturbances_t, prepare, wrench_tree
-from graspsim.measure.resistibility import Resistibility, _inverses, batch_dual_simplex, corner_gauges
+from graspsim.measure.resistibility import MAX_PIVOTS, Resistibility, corner_gauges
 from graspsim.measure.tolerances import tol
 
 #: lower bounds (bases x directions) evaluated at a time when choosing a start basis
@@ -101,7 +102,7 @@ class WarmMap:
         gamma = np.full(K, np.nan)
         act = np.full((K, m + 1), -1, dtype=np.int64)
         bases = self._bases
-        Binv, ok = _inverses(M[bases])
+        Binv, ok = inverses(M[bases])
         ok &= (-Binv[:, m, :]).min(axis=1) >= -1e-9            # duals >= 0: optimal wherever primal feasible
         valid = np.flatnonzero(ok)
         if valid.size == 0:
@@ -142,10 +143,11 @@ class WarmMap:
             first = order[np.flatnonzero(np.r_[True, st[order][1:] != st[order][:-1]])]
             reps = todo[first]
             h = -(DT[:, reps].T @ solver.AGp.T)
-            a, _, conv, _ = batch_dual_simplex(M, h, bases[start[reps]], Binv[start[reps]])
+            found = dual_simplex_many(M, h, m, 1.0, bases[start[reps]], None, MAX_PIVOTS, Binv[start[reps]])
+            a, conv = np.sort(found.active, axis=1), found.converged
             if conv.any():
                 nb_new, which = _basis_ids(a[conv], M.shape[0])
-                Bn, okn = _inverses(M[nb_new])
+                Bn, okn = inverses(M[nb_new])
                 Tn = -Bn @ solver.AGp[nb_new]
                 Hn = M[None] @ Tn + solver.AGp[None]
                 cand = np.full(len(bases), -1, dtype=np.int64)
@@ -162,7 +164,8 @@ class WarmMap:
             #    per-direction certificate; then pivots)
             h = -(DT[:, todo].T @ solver.AGp.T)                 # (n, R) right-hand sides of the gauge LPs
             st = start[todo]
-            a, z, conv, piv = batch_dual_simplex(M, h, bases[st], Binv[st])
+            found = dual_simplex_many(M, h, m, 1.0, bases[st], None, MAX_PIVOTS, Binv[st])
+            a, z, conv, piv = np.sort(found.active, axis=1), found.z, found.converged, found.pivots
             self.n_warm += int((conv & (piv == 0)).sum())
             self.n_batched += int((conv & (piv > 0)).sum())
             gamma[todo[conv]] = z[conv, m]
