@@ -74,7 +74,7 @@ def perturbation_set(contacts, radius: float, directions: int) -> list[dict]:
     return out
 
 
-def _offsets(c: Contact, directions: int) -> np.ndarray:
+def tangent_offsets(c: Contact, directions: int) -> np.ndarray:
     """Unit tangent offsets of contact ``c``: (directions, dim)."""
     if c.dim == 2:
         n = c.normal
@@ -117,7 +117,7 @@ def robust_quality(ows: ObjectWrenchSpace, contacts, radius: float, edges: int =
                              {"kind": "nominal", "radius": 0.0, "offsets": [None] * len(contacts)},
                              np.array([nominal.value]), 0.0, time.perf_counter() - t0)
     descs = perturbation_set(contacts, r, k)
-    units = [_offsets(c, k) for c in contacts]
+    units = [tangent_offsets(c, k) for c in contacts]
     # every moved point of every grasp, projected to the surface by one nearest-face query
     moved = {}
     for d in descs:

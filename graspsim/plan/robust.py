@@ -17,27 +17,19 @@ import math
 
 import numpy as np
 
-
-def tangents(normal) -> tuple[np.ndarray, np.ndarray]:
-    n = np.asarray(normal, float)
-    n = n / np.linalg.norm(n)
-    e = np.zeros(3)
-    e[int(np.argmin(np.abs(n)))] = 1.0
-    t1 = np.cross(n, e)
-    t1 /= np.linalg.norm(t1)
-    return t1, np.cross(n, t1)
+from graspsim.measure.batch import grasp_quality_many
+from graspsim.measure.contact import Contact
+from graspsim.measure.robust import tangent_offsets
 
 
 def moved_grasps(ows, contacts, radius: float, directions: int = 4) -> list[list]:
-    """The grasps with one contact moved by ``radius`` [m] (see module docstring)."""
-    from graspsim import Contact
-
+    """The grasps with one contact moved by ``radius`` [m] (see module docstring): the tangent
+    offsets of :func:`graspsim.robust_quality` (the canonical tangents of measure.md), projected
+    to the nearest surface point."""
     pts, who = [], []
     for i, c in enumerate(contacts):
-        t1, t2 = tangents(c.normal)
-        for k in range(directions):
-            a = 2 * math.pi * k / directions
-            pts.append(np.asarray(c.point, float) + radius * (math.cos(a) * t1 + math.sin(a) * t2))
+        for u in tangent_offsets(c, directions):
+            pts.append(np.asarray(c.point, float) + radius * u)
             who.append(i)
     if not pts:
         return []
@@ -55,14 +47,6 @@ def robust_measure(ows, contacts, radius: float, *, edges: int = 8, negative: st
                    directions: int = 4, nominal: float | None = None) -> float:
     """The worst M [N] over the planned grasp and its contacts moved by ``radius`` [m]."""
     grasps = moved_grasps(ows, contacts, radius, directions)
-    try:
-        from graspsim.measure.batch import grasp_quality_many
-
-        values = [q.value for q in grasp_quality_many(ows, grasps, edges, negative=negative,
-                                                       surface_tol=float("inf"))]
-    except ImportError:  # pragma: no cover - the batch module is optional
-        from graspsim import grasp_quality
-
-        values = [grasp_quality(ows, g, edges, negative=negative, surface_tol=float("inf")).value for g in grasps]
+    values = [q.value for q in grasp_quality_many(ows, grasps, edges, negative=negative, surface_tol=float("inf"))]
     worst = min((float(v) for v in values), default=math.inf)
     return min(worst, math.inf if nominal is None else float(nominal))
