@@ -408,6 +408,10 @@ API_CASES = {
                                 errors.InvalidMeshError, "index"),
     "mesh 1e60 m": (lambda: g.ObjectWrenchSpace.from_mesh(BOX.copy().apply_scale(1e60)), errors.InvalidMeshError,
                      "unit"),
+    "contact 2 at 1e60 m (surface check off)": (
+        lambda: g.grasp_quality(OWS, [box_grasp()[0], g.Contact([1e60, 0, 0], [1, 0, 0], 0.5, 1.0)] + box_grasp()[2:],
+                                surface_tol=float("inf")),
+        errors.InvalidInputError, "contact 2 has a coordinate of magnitude"),
     "mesh 1e-150 m": (lambda: g.ObjectWrenchSpace.from_mesh(BOX.copy().apply_scale(1e-150)),
                       errors.InvalidMeshError, "across"),
     "polygon of 2 points": (lambda: g.ObjectWrenchSpace.from_polygon([(0, 0), (1, 0)]), errors.InvalidPolygonError,

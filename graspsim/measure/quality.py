@@ -181,7 +181,9 @@ def check_grasp_size(contacts, edges) -> None:
         s = check_edges(edges)
         if s > MAX_EDGES:
             raise InvalidEdgesError(f"edges must be at most {MAX_EDGES} (pyramid sides), got {s}")
-    for i, c in enumerate(contacts):
+    if np.abs(np.concatenate([c.point for c in contacts])).max() <= MAX_COORDINATE:  # all at once
+        return
+    for i, c in enumerate(contacts):  # name the first one too far out
         big = float(np.max(np.abs(c.point)))
         if big > MAX_COORDINATE:
             raise InvalidInputError(
