@@ -96,3 +96,34 @@ def test_facet_scan_raises_to_the_best_value_of_the_leaves_of_highest_box_bound(
             assert abs(got["v"] - t @ DT[:, got["k"]]) <= 1e-14 * abs(got["v"])
             best = vals_all[tree.points(leaves)].max()
             assert got["v"] <= best + 1e-14 * abs(best)  # (rounding of another product apart)
+
+
+def test_per_point_phase_in_blocks_gives_the_same_gauge_and_spot(monkeypatch):
+    # the per-point phase bounds its points a block of positive._BLOCK at a time (big objects);
+    # small blocks (many of them per product) must give exactly what one product gives, and the
+    # brute-force largest gauge
+    import graspsim.measure.positive as pos
+
+    rng = np.random.default_rng(12)
+    mesh = trimesh.creation.torus(0.06, 0.025, major_sections=60, minor_sections=30)
+    ows = g.ObjectWrenchSpace.from_mesh(mesh)
+    DT, tree = disturbances_t(ows), wrench_tree(ows)
+    seen = 0
+    for _ in range(400):
+        cs = random_contacts(mesh, rng, 3, mu=(0.5, 0.9))
+        model = prepare(ows, cs, 8, None)
+        s = GaugeSolver(model)
+        if not (s.full_rank and s.center()[0] > 1e-9 * model.scale):
+            continue
+        y0 = s.center()[1]
+        one = pos.max_gauge(GaugeSolver(model), DT, y0, tree)
+        monkeypatch.setattr(pos, "_BLOCK", 37)
+        blocks = pos.max_gauge(GaugeSolver(model), DT, y0, tree)
+        monkeypatch.undo()
+        assert blocks == one
+        brute = corner_gauges(GaugeSolver(model), DT, True)
+        assert abs(one[0] - brute.max()) <= 1e-9 * brute.max()
+        seen += 1
+        if seen == 4:
+            break
+    assert seen == 4
