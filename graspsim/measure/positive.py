@@ -25,7 +25,7 @@ from graspsim.measure.tree import WrenchTree
 _LEAF_ROUNDS = 30  # most exact LPs spent at the leaf level
 _LEAF_PATIENCE = 3  # leaf rounds in a row that may fail to shrink the candidates by 10 %
 _POINT_PHASE = 3000  # go to per-point bounds once this few points are undecided
-_BLOCK = 8192  # points per block of the per-point products (see _apply)
+_BLOCK = 16384  # columns per block of the bounding products (see _first_and_rest)
 
 
 class _Policy:
@@ -38,17 +38,41 @@ class _Policy:
 
     def bracket(self, DT: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """For the columns of ``DT`` (dw, n): (lower, upper) bounds on gamma."""
-        P = self.tQ @ DT
-        lo = P[0]
-        return lo, lo + np.maximum(P[1:].max(axis=0), 0.0)
+        return _first_and_rest(self.tQ, DT)
 
     def leaf_bounds(self, tree: WrenchTree, leaves: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Over whole leaves (all, or the given ones): (the largest facet value ``t . d``, an upper
         bound on gamma)."""
         if self._leaf is None:
             self._leaf = np.hstack([self.tQ, np.abs(self.tQ)])
-        P = self._leaf @ (_boxes(tree) if leaves is None else _boxes(tree)[:, leaves])
+        return _first_and_rest(self._leaf, _boxes(tree) if leaves is None else _boxes(tree)[:, leaves])
+
+
+def _first_and_rest(W: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(W[0] @ X, W[0] @ X + max(0, max_r W[r] @ X))`` over the rows r >= 1, per column of ``X``:
+    a block of :data:`_BLOCK` columns at a time (one for a small object; on a big one the
+    products stay in cache: 2-3x faster than one product over 100k-200k columns)."""
+    n = X.shape[1]
+    if n <= _BLOCK:
+        P = W @ X
         return P[0], P[0] + np.maximum(P[1:].max(axis=0), 0.0)
+    lo, hi = np.empty(n), np.empty(n)
+    for a in range(0, n, _BLOCK):
+        P = W @ X[:, a : a + _BLOCK]
+        lo[a : a + _BLOCK] = P[0]
+        np.add(P[0], np.maximum(P[1:].max(axis=0), 0.0), out=hi[a : a + _BLOCK])
+    return lo, hi
+
+
+def _rows_max(W: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """``(W @ X).max(axis=0)``, a block of columns at a time (see :func:`_first_and_rest`)."""
+    n = X.shape[1]
+    if n <= _BLOCK:
+        return (W @ X).max(axis=0)
+    out = np.empty(n)
+    for a in range(0, n, _BLOCK):
+        out[a : a + _BLOCK] = (W @ X[:, a : a + _BLOCK]).max(axis=0)
+    return out
 
 
 def _boxes(tree: WrenchTree) -> np.ndarray:
@@ -113,7 +137,7 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
     if tree is None:
         alive = np.arange(K)
     else:
-        leaf_ub = (np.hstack([Q0, np.abs(Q0)]) @ _boxes(tree)).max(axis=0)
+        leaf_ub = _rows_max(np.hstack([Q0, np.abs(Q0)]), _boxes(tree))
         sizes = np.diff(tree.starts)
         best, stale = np.inf, 0
         for _ in range(_LEAF_ROUNDS):
@@ -152,9 +176,7 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
             alive = np.append(alive, state["k"])
 
     Da = DT[:, alive]
-    upper = np.empty(alive.size)
-    for a in range(0, alive.size, _BLOCK):  # a block of points at a time (see _apply)
-        upper[a : a + _BLOCK] = (Q0 @ Da[:, a : a + _BLOCK]).max(axis=0)
+    upper = _rows_max(Q0, Da)
     exact = done[alive]  # exact: an LP was solved there, or a basis certifies it (below)
     first = policies[-8:][::-1]  # the leaf phase's last policies, the newest (highest point) first
     while True:
@@ -207,10 +229,8 @@ def _point_upper(DT: np.ndarray, Q0: np.ndarray, t: np.ndarray, Q: np.ndarray) -
 
 
 def _apply(pol: _Policy, Da, upper, exact, alive, raise_low) -> None:
-    """Tighten the alive points' upper bounds with a policy; mark where it is exact.
-
-    A block of :data:`_BLOCK` points at a time (one block for a small object): on a big one the
-    products then stay in cache (measured 2-3x faster than one product over 100-200k points)."""
+    """Tighten the alive points' upper bounds with a policy; mark where it is exact (a block of
+    :data:`_BLOCK` points at a time, see :func:`_first_and_rest`)."""
     best, at = -np.inf, -1
     for a in range(0, Da.shape[1], _BLOCK):
         b = a + _BLOCK
