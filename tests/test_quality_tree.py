@@ -105,6 +105,14 @@ def test_per_point_phase_in_blocks_gives_the_same_gauge_and_spot(monkeypatch):
     import graspsim.measure.positive as pos
 
     rng = np.random.default_rng(12)
+    # the blocked products themselves: one product's numbers, column for column (to the last bits a
+    # BLAS kernel rounds differently at a block's end)
+    W, X = rng.normal(size=(28, 12)), rng.normal(size=(12, 1000))
+    whole = (pos._first_and_rest(W, X), pos._rows_max(W, X))
+    monkeypatch.setattr(pos, "_BLOCK", 37)
+    for got, want in zip((*pos._first_and_rest(W, X), pos._rows_max(W, X)), (*whole[0], whole[1])):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-13)
+    monkeypatch.undo()
     mesh = trimesh.creation.torus(0.06, 0.025, major_sections=60, minor_sections=30)
     ows = g.ObjectWrenchSpace.from_mesh(mesh)
     DT, tree = disturbances_t(ows), wrench_tree(ows)

@@ -52,27 +52,18 @@ def _first_and_rest(W: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarra
     """``(W[0] @ X, W[0] @ X + max(0, max_r W[r] @ X))`` over the rows r >= 1, per column of ``X``:
     a block of :data:`_BLOCK` columns at a time (one for a small object; on a big one the
     products stay in cache: 2-3x faster than one product over 100k-200k columns)."""
-    n = X.shape[1]
-    if n <= _BLOCK:
-        P = W @ X
-        return P[0], P[0] + np.maximum(P[1:].max(axis=0), 0.0)
-    lo, hi = np.empty(n), np.empty(n)
-    for a in range(0, n, _BLOCK):
-        P = W @ X[:, a : a + _BLOCK]
-        lo[a : a + _BLOCK] = P[0]
-        np.add(P[0], np.maximum(P[1:].max(axis=0), 0.0), out=hi[a : a + _BLOCK])
-    return lo, hi
+    if X.shape[1] > _BLOCK:
+        parts = [_first_and_rest(W, X[:, a : a + _BLOCK]) for a in range(0, X.shape[1], _BLOCK)]
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+    P = W @ X
+    return P[0], P[0] + np.maximum(P[1:].max(axis=0), 0.0)
 
 
 def _rows_max(W: np.ndarray, X: np.ndarray) -> np.ndarray:
     """``(W @ X).max(axis=0)``, a block of columns at a time (see :func:`_first_and_rest`)."""
-    n = X.shape[1]
-    if n <= _BLOCK:
-        return (W @ X).max(axis=0)
-    out = np.empty(n)
-    for a in range(0, n, _BLOCK):
-        out[a : a + _BLOCK] = (W @ X[:, a : a + _BLOCK]).max(axis=0)
-    return out
+    if X.shape[1] > _BLOCK:
+        return np.concatenate([_rows_max(W, X[:, a : a + _BLOCK]) for a in range(0, X.shape[1], _BLOCK)])
+    return (W @ X).max(axis=0)
 
 
 def _boxes(tree: WrenchTree) -> np.ndarray:
@@ -229,16 +220,9 @@ def _point_upper(DT: np.ndarray, Q0: np.ndarray, t: np.ndarray, Q: np.ndarray) -
 
 
 def _apply(pol: _Policy, Da, upper, exact, alive, raise_low) -> None:
-    """Tighten the alive points' upper bounds with a policy; mark where it is exact (a block of
-    :data:`_BLOCK` points at a time, see :func:`_first_and_rest`)."""
-    best, at = -np.inf, -1
-    for a in range(0, Da.shape[1], _BLOCK):
-        b = a + _BLOCK
-        lo, hi = pol.bracket(Da[:, a:b])
-        np.minimum(upper[a:b], hi, out=upper[a:b])
-        exact[a:b] |= hi - lo <= tol.certify * np.maximum(np.abs(lo), 1e-300)
-        j = int(np.argmax(lo))
-        if lo[j] > best:  # the first of the largest, as over all points at once
-            best, at = lo[j], a + j
-    if at >= 0:
-        raise_low(best, alive[at])
+    """Tighten the alive points' upper bounds with a policy; mark where it is exact."""
+    lo, hi = pol.bracket(Da)
+    np.minimum(upper, hi, out=upper)
+    exact |= hi - lo <= tol.certify * np.maximum(np.abs(lo), 1e-300)
+    j = int(np.argmax(lo))
+    raise_low(lo[j], alive[j])
