@@ -208,3 +208,27 @@ def test_batched_tail_not_force_closure_equals_the_plain_lp_loop(monkeypatch, se
     ref = rho_lps(force_model(cs, ows.origin, 8), -ows.wrenches[sample])
     ref[ref < 1e-9 * sum(c.max_force for c in cs)] = 0.0
     np.testing.assert_allclose(maps[mod.BATCH_BELOW].corner[sample], ref, rtol=1e-9, atol=0)
+
+
+def test_map_and_literal_route_agree_on_a_nearly_marginal_grasp():
+    # four fingers, four edges on an icosphere, interior-force margin 1e-6 of the forces (M 1.4e-5
+    # N): HiGHS's reported iterate is off there by up to 1e-3 relative on some points' LPs, the
+    # literal route takes its final basis's own solution instead (LinearProgram.basic_solution);
+    # these are points where it was off, checked against the exact map and each other
+    mesh = trimesh.creation.icosphere(4, 0.05)
+    ows = g.ObjectWrenchSpace.from_mesh(mesh)
+    cs = [g.Contact(p, n, mu, f) for p, n, mu, f in (
+        ([-0.03175741996843426, 0.005800773973060466, -0.03812380056190458],
+         [-0.6306372351225831, 0.12016538012551403, -0.766718304917937], 0.5725779046915795, 1.8101950922651124),
+        ([0.04312277315585726, -0.024192500955377387, 0.007109976500247245],
+         [0.8632100076350008, -0.4790449925127838, 0.15932475597724563], 0.5725779046915795, 1.0628973721599586),
+        ([0.019401022926941208, -0.045416347926326345, -0.007515797380411901],
+         [0.3891083753978546, -0.9078655987363882, -0.15612407510138182], 0.5725779046915795, 0.624402413337837),
+        ([0.033846327464838205, 0.018096495128545626, -0.03198266020953205],
+         [0.6677336469840828, 0.3626478784764067, -0.6500909881869595], 0.5725779046915795, 0.9006554438878736),
+    )]
+    r = g.resistibility(ows, cs, 4)
+    assert r.force_closure and r.minimum == pytest.approx(1.4191910937e-05, rel=1e-8)
+    pts = np.array([9974, 5777, 11356, 9141, 9903, 6621, 9925])
+    ref = rho_lps(force_model(cs, ows.origin, 4), -ows.wrenches[pts])
+    np.testing.assert_allclose(r.corner[pts], ref, rtol=1e-9, atol=0)

@@ -133,6 +133,8 @@ class LinearProgram:
         self.n_solves += 1
         ms = self.h.getModelStatus()
         MS = self._hs.HighsModelStatus
+        if ms not in (MS.kOptimal, MS.kInfeasible, MS.kUnbounded, MS.kUnboundedOrInfeasible):
+            ms = self._retry(ms)
         if ms == MS.kOptimal:
             sol = self.h.getSolution()
             return ("optimal", np.array(sol.col_value), self.h.getInfo().objective_function_value,
@@ -143,6 +145,27 @@ class LinearProgram:
             return ("unbounded", None, None, None, None)
         raise SolverError(f"HiGHS stopped with status {self.h.modelStatusToString(ms)}")
 
+    #: what a solve that ended without a verdict is tried again with, in turn, from a cleared solver
+    #: (the dual simplex alone can end "unknown" on a small infeasible LP, measured on a load the
+    #: grasp cannot hold); each is set back after its try
+    _RETRIES = (("presolve", "on"), ("simplex_strategy", 4))
+
+    def _retry(self, ms):
+        """Solve again after a run that ended with model status ``ms``, no verdict (unknown, or a
+        time or iteration limit): from scratch with presolve, then with the primal simplex. The
+        model status of the first try that gives a verdict (else of the last; ``ms`` if none ran)."""
+        MS = self._hs.HighsModelStatus
+        for name, value in self._RETRIES:
+            _, back = self.h.getOptionValue(name)
+            self.h.clearSolver()
+            self.h.setOptionValue(name, value)
+            self.h.run()
+            ms = self.h.getModelStatus()
+            self.h.setOptionValue(name, back)
+            if ms in (MS.kOptimal, MS.kInfeasible, MS.kUnbounded, MS.kUnboundedOrInfeasible):
+                break
+        return ms
+
     def __del__(self) -> None:
         h = getattr(self, "h", None)
         if h is not None and len(_POOL) < 8:
@@ -151,6 +174,42 @@ class LinearProgram:
             except Exception:  # interpreter shutdown: nothing to keep
                 return
             _POOL.append(h)
+
+    def basic_solution(self, A, row_lo, row_hi, col_lo, col_hi, rel: float = 1e-9) -> np.ndarray | None:
+        """The last optimal basis's own solution, from the LP's data (``A`` dense and the bounds,
+        as HiGHS has them now) by one linear solve: HiGHS reports its iterate, which can be off
+        by its (absolute) tolerances times the LP's conditioning; the basis itself is exact.
+
+        Nonbasic columns sit at the bound their status names (0 if free), nonbasic rows hold
+        ``A_r x`` at theirs; the basic columns follow. None where that system is singular or
+        its solution leaves a bound by more than ``rel`` of the data's scale (keep HiGHS's)."""
+        b = self.h.getBasis()
+        S = self._hs.HighsBasisStatus
+        cst, rst = list(b.col_status), list(b.row_status)
+        A = np.asarray(A, float)
+        basic_c = np.array([v == S.kBasic for v in cst])
+        nb_r = np.array([v != S.kBasic for v in rst])
+        if basic_c.sum() != nb_r.sum():
+            return None
+        def at(status, lo, hi):
+            up = np.array([v == S.kUpper for v in status])
+            zero = np.array([v == S.kZero for v in status])
+            return np.where(up, hi, np.where(zero, 0.0, lo))
+        x = np.where(basic_c, 0.0, at(cst, np.asarray(col_lo, float), np.asarray(col_hi, float)))
+        if not np.isfinite(x).all():
+            return None
+        rhs = at(rst, np.asarray(row_lo, float), np.asarray(row_hi, float))[nb_r] - A[nb_r][:, ~basic_c] @ x[~basic_c]
+        try:
+            x[basic_c] = np.linalg.solve(A[nb_r][:, basic_c], rhs)
+        except np.linalg.LinAlgError:
+            return None
+        scale = max(1.0, float(np.abs(x).max()))
+        ax = A @ x
+        eps = rel * scale * max(1.0, float(np.abs(A).max()))
+        if not (np.isfinite(x).all() and (x >= np.asarray(col_lo) - eps).all() and (x <= np.asarray(col_hi) + eps).all()
+                and (ax >= np.asarray(row_lo) - eps).all() and (ax <= np.asarray(row_hi) + eps).all()):
+            return None
+        return x
 
     def basis(self) -> tuple[np.ndarray, np.ndarray]:
         """Nonbasic masks ``(rows at a bound, cols at a bound)`` of the last optimal basis."""

@@ -74,16 +74,21 @@ def rho_lps(model: ForceModel, D: np.ndarray, generators: str = "primitive", loa
     A[:dw, N] = -D[0]
     c = np.zeros(N + 1)
     c[N] = 1.0
-    lp = LinearProgram(c, A, rlo, rhi, np.zeros(N + 1), np.full(N + 1, INF), maximize=True)
+    clo, chi = np.zeros(N + 1), np.full(N + 1, INF)
+    lp = LinearProgram(c, A, rlo, rhi, clo, chi, maximize=True)
     out = np.empty(len(D))
 
     def solve(d):
         for r in range(dw):
             lp.set_coeff(r, N, -d[r])
+        A[:dw, N] = -d
         status, z, obj, *_ = lp.solve()
         if status == "infeasible" and load is not None:
             return 0.0
-        return obj if status == "optimal" else np.inf
+        if status != "optimal":
+            return np.inf
+        exact = lp.basic_solution(A, rlo, rhi, clo, chi)  # HiGHS's iterate can be off (a marginal grasp)
+        return obj if exact is None else float(exact[N])
 
     for k, d in enumerate(D):
         rho = solve(d)
@@ -133,10 +138,14 @@ def helping_lp(model: ForceModel, D: np.ndarray, negative: str = "w1", load=None
     if load is not None and negative == "w1":
         rlo[dw:] = -INF
     c = np.concatenate([np.ones(K), np.zeros(N)])
-    lp = LinearProgram(c, A, rlo, rhi, np.zeros(K + N), np.full(K + N, INF))
+    clo, chi = np.zeros(K + N), np.full(K + N, INF)
+    lp = LinearProgram(c, A, rlo, rhi, clo, chi)
     status, z, obj, *_ = lp.solve()
     if status != "optimal":
         raise InvalidInputError(f"helping-force LP ended {status} (is the mesh open?)")
+    exact = lp.basic_solution(A, rlo, rhi, clo, chi)  # the basis's own solution (see rho_lps)
+    if exact is not None:
+        z, obj = exact, float(c @ exact)
     return float(obj), z[:K]
 
 
