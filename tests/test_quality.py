@@ -317,3 +317,28 @@ def test_large_meshes_take_the_tree_path_and_stay_exact():
         if ref is not None:
             assert close(q.value, ref.value)
         checked += 1
+
+
+def test_m_is_the_same_at_every_object_scale():
+    # object and contacts scaled together by k leave M and its spot unchanged (measure.md,
+    # property 2); the gauge solver balances the grasp matrix's torque rows by the grasp's lever
+    # arm, so a nanometre or a kilometre object keeps M to rounding (unbalanced: 1e-9 relative
+    # lost at k = 1e-6 and 1e-6 at 1e-9, the SVD's small singular values)
+    box = trimesh.creation.box((0.1, 0.06, 0.04))
+    torus = trimesh.creation.torus(0.06, 0.025, major_sections=40, minor_sections=20)
+    rng = np.random.default_rng(21)
+    cases = [(box, [g.Contact([-0.05, 0, 0], [-1, 0, 0], 0.5, 1.0), g.Contact([0.05, -0.02, 0], [1, 0, 0], 0.5, 1.0),
+                    g.Contact([0.05, 0.02, 0], [1, 0, 0], 0.5, 1.0)])]
+    tows = g.ObjectWrenchSpace.from_mesh(torus)
+    while len(cases) < 4:
+        f = rng.choice(len(torus.faces), size=3, replace=False)
+        cs = [g.Contact(torus.triangles[i].mean(0), torus.face_normals[i], 0.6, 1.0) for i in f]
+        if g.is_force_closure(tows, cs) or len(cases) == 3:
+            cases.append((torus, cs))  # the last one whatever it is (not force closure: the helping force)
+    for mesh, cs in cases:
+        base = g.grasp_quality(g.ObjectWrenchSpace.from_mesh(mesh), cs)
+        for k in (1e-9, 1e-6, 1e-3, 1e3, 1e6, 1e9):
+            ows = g.ObjectWrenchSpace.from_mesh(mesh.copy().apply_scale(k))
+            q = g.grasp_quality(ows, [c.replace(point=c.point * k) for c in cs])
+            assert q.force_closure == base.force_closure
+            assert q.value == pytest.approx(base.value, rel=1e-12, abs=1e-12 * sum(c.max_force for c in cs)), k

@@ -49,17 +49,35 @@ _BOX = 1e6
 _CENTER_PIVOTS = 300
 
 
+def row_weights(model: ForceModel) -> np.ndarray:
+    """Weights of the grasp matrix's rows that balance its torque rows against its force rows:
+    1 on the force rows, ``1 / L`` on the torque rows, ``L`` the ratio of their norms (a length:
+    the grasp's lever arm). ``diag(w) G`` is the same grasp in torque units of ``L`` newton-metres:
+    the same null space and ``(diag(w) G)+ diag(w) = G+``, but its SVD is as accurate for a
+    nanometre object as for a metre one (unbalanced, singular values of size ``L`` lose
+    ``eps / L`` relative)."""
+    G = model.G
+    w = np.ones(model.dw)
+    f = np.sqrt(np.sum(G[: model.dim] ** 2))
+    t = np.sqrt(np.sum(G[model.dim :] ** 2))
+    if f > 0 and t > 0 and np.isfinite(t / f):
+        w[model.dim :] = f / t
+    return w
+
+
 def gauge_solvers(models) -> list["GaugeSolver"]:
-    """A :class:`GaugeSolver` for each force model, the grasp matrices of one shape decomposed by one
-    stacked SVD (each matrix as ``np.linalg.svd`` does it alone: the same LAPACK call)."""
+    """A :class:`GaugeSolver` for each force model, the (balanced, :func:`row_weights`) grasp
+    matrices of one shape decomposed by one stacked SVD (each matrix as ``np.linalg.svd`` does it
+    alone: the same LAPACK call)."""
     out: list = [None] * len(models)
     groups: dict = {}
     for i, m in enumerate(models):
         groups.setdefault(m.G.shape, []).append(i)
     for idx in groups.values():
-        U, S, Vt = np.linalg.svd(np.stack([models[i].G for i in idx]))
+        W = [row_weights(models[i]) for i in idx]
+        U, S, Vt = np.linalg.svd(np.stack([models[i].G * w[:, None] for i, w in zip(idx, W)]))
         for j, i in enumerate(idx):
-            out[i] = GaugeSolver(models[i], svd=(U[j], S[j], Vt[j]))
+            out[i] = GaugeSolver(models[i], svd=(U[j], S[j], Vt[j]), weights=W[j])
     return out
 
 
@@ -90,19 +108,23 @@ def center_bases(solvers) -> list:
 class GaugeSolver:
     """Exact ``gamma(d)`` for many wrench directions ``d`` of one force-closure grasp."""
 
-    def __init__(self, model: ForceModel, load: np.ndarray | None = None, svd=None):
-        """svd : ``np.linalg.svd(model.G)`` when computed already (e.g. for many grasps at once)."""
+    def __init__(self, model: ForceModel, load: np.ndarray | None = None, svd=None, weights=None):
+        """svd : ``np.linalg.svd(diag(weights) @ model.G)`` when computed already (e.g. for many
+        grasps at once), with its ``weights`` (:func:`row_weights`)."""
         self.model = model
-        G = model.G
-        U, S, Vt = np.linalg.svd(G) if svd is None else svd
+        w = row_weights(model) if weights is None else weights
+        Gw = model.G * w[:, None]  # balanced: torque rows in units of the grasp's lever arm
+        U, S, Vt = np.linalg.svd(Gw) if svd is None else svd
         r = int(np.sum(S > tol.rank * S[0])) if S.size else 0
         self.rank = r
         self.full_rank = r == model.dw
+        self.weights = w
+        self.range = U[:, :r]  # an orthonormal basis of the range of diag(w) G
         self.N = Vt[r:].T  # (p, m)
         if self.full_rank:
-            self.Gp = Vt[:r].T @ np.diag(1.0 / S[:r]) @ U[:, :r].T  # (p, dw)
+            self.Gp = (Vt[:r].T / S[:r]) @ U[:, :r].T * w  # (p, dw): (diag(w) G)+ diag(w) = G+
         else:
-            self.Gp = np.linalg.pinv(G)
+            self.Gp = np.linalg.pinv(Gw) * w
         self.AGp = model.A @ self.Gp  # (R, dw)
         self.C = model.A @ self.N  # (R, m)
         # a load w: the grasp produces rho d - w, so x = G+(rho d - w) + N y and the rows

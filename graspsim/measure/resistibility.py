@@ -60,6 +60,15 @@ def blue_red(values: np.ndarray) -> np.ndarray:
     return out
 
 
+def out_of_range(solver: GaugeSolver, DT: np.ndarray) -> np.ndarray:
+    """For the columns of ``DT``: outside the range of the grasp matrix (no multiple of the grasp
+    produces them), judged in the solver's balanced units (``diag(w) d`` against the range of
+    ``diag(w) G``)."""
+    X = DT * solver.weights[:, None]
+    U = solver.range
+    return np.linalg.norm(X - U @ (U.T @ X), axis=0) > 1e-12 * np.maximum(np.linalg.norm(X, axis=0), 1e-300)
+
+
 def corner_gauges(solver: GaugeSolver, DT: np.ndarray, fc: bool = True, tree: WrenchTree | None = None,
                   bases: np.ndarray | None = None) -> np.ndarray:
     """Exact ``gamma`` (``inf`` where ``rho = 0``) for every column of ``DT`` (dw, K).
@@ -91,8 +100,7 @@ def corner_gauges(solver: GaugeSolver, DT: np.ndarray, fc: bool = True, tree: Wr
     todo = np.random.default_rng(0).permutation(K)
     if not fc and not solver.full_rank:
         # only wrenches in the span of the grasp can be produced at all
-        U = np.linalg.svd(solver.model.G)[0][:, : solver.rank]
-        off = np.linalg.norm(DT - U @ (U.T @ DT), axis=0) > 1e-12 * np.maximum(np.linalg.norm(DT, axis=0), 1e-300)
+        off = out_of_range(solver, DT)
         gamma[off] = np.inf
         todo = todo[~off[todo]]
     # visit points in a fixed pseudo-random order: a large cone of directions sharing
@@ -136,8 +144,7 @@ def _corner_gauges_tree(solver: GaugeSolver, DT: np.ndarray, fc: bool, tree: Wre
     perm = np.random.default_rng(0).permutation(K)
     decided = np.zeros(K, dtype=bool)
     if not fc and not solver.full_rank:
-        U = np.linalg.svd(solver.model.G)[0][:, : solver.rank]
-        off = np.linalg.norm(DT - U @ (U.T @ DT), axis=0) > 1e-12 * np.maximum(np.linalg.norm(DT, axis=0), 1e-300)
+        off = out_of_range(solver, DT)
         gamma[off] = np.inf
         decided |= off
     left = np.bincount(tree.leaf_of[~decided], minlength=len(tree.starts) - 1)  # undecided per leaf
