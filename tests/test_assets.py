@@ -45,17 +45,56 @@ def test_total_size_is_modest():
     assert total < 4_000_000
 
 
+def _svml() -> bool | None:
+    """Whether numpy's float64 sin/cos here are its AVX-512 (SVML) kernels, as on the machine that
+    generated the committed files; None where numpy does not say."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__
+    except ImportError:
+        return None
+    return bool(__cpu_features__.get("AVX512_SKX"))
+
+
+def _same_object(path: Path, committed: Path) -> None:
+    """The regenerated mesh is the committed one: byte for byte where numpy computes the signed
+    distances as it did there (its AVX-512 sin/cos differ from libm's in the last bits, and the
+    decimation follows every bit); elsewhere the same surface, decimated the same way: equal face
+    count, volume within 0.1 %, every vertex of each within 1 % of the size of the other's surface."""
+    if _svml():
+        assert path.read_bytes() == committed.read_bytes()
+        return
+    import graspsim as g
+
+    a, b = _raw(path), _raw(committed)
+    assert len(a.faces) == len(b.faces)
+    assert a.volume == pytest.approx(b.volume, rel=1e-3)
+    size = b.extents.max()
+    for x, y in ((a, b), (b, a)):
+        assert g.ObjectWrenchSpace.from_mesh(y).closest_many(x.vertices)[2].max() <= 0.01 * size
+
+
 @pytest.mark.parametrize("name", NAMES)
-def test_coarse_meshes_reproduce_bit_for_bit(name, tmp_path):
+def test_coarse_meshes_reproduce(name, tmp_path):
     path = make_objects.write_object(name, "coarse", tmp_path)
-    assert path.read_bytes() == (ASSETS / "objects" / path.name).read_bytes()
+    _same_object(path, ASSETS / "objects" / path.name)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", NAMES)
-def test_fine_meshes_reproduce_bit_for_bit(name, tmp_path):
+def test_fine_meshes_reproduce(name, tmp_path):
     path = make_objects.write_object(name, "fine", tmp_path)
-    assert path.read_bytes() == (ASSETS / "objects" / path.name).read_bytes()
+    _same_object(path, ASSETS / "objects" / path.name)
+
+
+def test_the_reproduction_check_can_fail(tmp_path):
+    # a model that moved by 2 % of its size is not the committed object, on any machine
+    path = make_objects.write_object("rook", "coarse", tmp_path)
+    mesh = _raw(path)
+    mesh.apply_scale(1.02)
+    moved = tmp_path / "moved.stl"
+    mesh.export(str(moved))
+    with pytest.raises(AssertionError):
+        _same_object(moved, ASSETS / "objects" / path.name)
 
 
 def test_decimation_keeps_a_sphere_closed_and_round():
