@@ -268,3 +268,26 @@ def test_basic_solution_is_the_bases_own_solution():
     lp = LinearProgram(c, A, lo, hi, clo, chi)
     lp.solve()
     assert lp.basic_solution(A, lo, hi, clo + 10.0, chi + 10.0) is None
+
+
+def test_many_returns_each_end_bases_own_solution():
+    # the vectorised dual simplex's z is what a fresh inverse of the basis it ended on gives (not
+    # its updated inverse's iterate), for shared rows and for stacked rows
+    from graspsim.measure.lp import inverses
+
+    rng = np.random.default_rng(9)
+    for shared in (True, False):
+        B = 40
+        lps = [_boxed_lp(rng, R=30, n=6) for _ in range(B)]
+        M = lps[0][0] if shared else np.stack([lp[0] for lp in lps])
+        h = np.stack([lp[1] for lp in lps])
+        if shared:  # one LP's rows, many right-hand sides
+            h = h[0] + rng.normal(scale=0.5, size=h.shape) * (np.arange(h.shape[1]) < 30)
+        start = np.stack([lp[2] for lp in lps])
+        out = dual_simplex_many(M, h, 5, 1.0, start, None, 200)
+        assert out.converged.sum() >= B // 2 and (out.pivots[out.converged] > 0).any()
+        c = np.flatnonzero(out.converged)
+        A = out.active[c]
+        Bf, good = inverses(M[A] if shared else np.take_along_axis(M[c], A[:, :, None], axis=1))
+        fresh = np.einsum("bij,bj->bi", Bf, np.take_along_axis(h[c], A, axis=1))
+        np.testing.assert_allclose(out.z[c], fresh, rtol=0, atol=1e-14 * np.abs(fresh).max())

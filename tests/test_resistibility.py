@@ -232,3 +232,29 @@ def test_map_and_literal_route_agree_on_a_nearly_marginal_grasp():
     pts = np.array([9974, 5777, 11356, 9141, 9903, 6621, 9925])
     ref = rho_lps(force_model(cs, ows.origin, 4), -ows.wrenches[pts])
     np.testing.assert_allclose(r.corner[pts], ref, rtol=1e-9, atol=0)
+
+
+def test_map_points_settled_in_a_batch_are_their_bases_own_solutions():
+    # five fingers on a cylinder's flat ends: the map hands its last points to the vectorised dual
+    # simplex, one of which pivoted 19 times; its updated inverse had drifted to 3e-5 relative in
+    # that point's gamma (the basis itself optimal), so the batch's results are confirmed from a
+    # fresh inverse (lp._confirm); these two points were off
+    mesh = trimesh.creation.cylinder(0.03, 0.12, sections=128).subdivide()
+    ows = g.ObjectWrenchSpace.from_mesh(mesh)
+    cs = [g.Contact(p, n, mu, f) for p, n, mu, f in (
+        ([0.012854380751129635, -0.022190073093668668, -0.06000000000000001],
+         [0.0, 0.0, -1.0], 0.5397678596728245, 1.3335283847963715),
+        ([0.00636840788766007, 0.012068366096213447, 0.05999999999999999],
+         [0.0, 0.0, 1.0], 0.5397678596728245, 1.2756839338167996),
+        ([-0.004137966902060192, 0.024317399731495742, -0.06],
+         [-0.0, 0.0, -1.0], 0.5397678596728245, 1.5544937859130878),
+        ([0.001713038424688066, 0.008319906107738811, -0.059999999999999984],
+         [-0.0, 0.0, -1.0], 0.5397678596728245, 0.9757667527455777),
+        ([0.013893938238289872, 0.023477614254843984, 0.05999999999999999],
+         [0.0, 0.0, 1.0], 0.5397678596728245, 0.8241215307252306),
+    )]
+    r = g.resistibility(ows, cs, 8)
+    assert r.force_closure
+    pts = np.array([4498, 4489])
+    ref = rho_lps(force_model(cs, ows.origin, 8), -ows.wrenches[pts])
+    np.testing.assert_allclose(r.corner[pts], ref, rtol=1e-9, atol=0)

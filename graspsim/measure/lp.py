@@ -322,10 +322,10 @@ def dual_simplex_many(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, 
     start bases; eps : (B,) or a scalar, default ``1e-12 max(1, |h_b|)``; inverse : their
     inverses ``inv(M[active])`` (B, n, n) when known. The same pivot rule as
     :func:`dual_simplex`, one pivot of every unfinished LP per step, with the inverses updated
-    by the row-replacement formula (so a converged basis may carry rounding a fresh inverse
-    would not: callers that need a single LP's result take it through :func:`dual_simplex`,
-    which confirms it from a fresh inverse). An LP whose start basis is singular or not dual
-    feasible, or that runs out of pivots, is left unconverged.
+    by the row-replacement formula; where an LP ends after pivots its basis is confirmed from a
+    fresh inverse (:func:`_confirm`: the returned ``z`` is that basis's own solution, as
+    :func:`dual_simplex` returns it). An LP whose start basis is singular or not dual feasible,
+    that runs out of pivots, or whose end basis does not confirm, is left unconverged.
     """
     shared = M.ndim == 2
     nb, n = np.shape(active)
@@ -378,7 +378,28 @@ def dual_simplex_many(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, 
         col = B[rows, :, out] / w[rows, out][:, None]
         w[rows, out] -= 1.0
         B -= col[:, :, None] * w[:, None, :]
+    _confirm(M, h, cost_row, sign, act, z, conv, piv, eps)
     return ManySolved(act, z, conv, piv, infeasible)
+
+
+def _confirm(M, h, cost_row, sign, act, z, conv, piv, eps) -> None:
+    """Where :func:`dual_simplex_many` ended after pivots, the basis again from a fresh inverse (as
+    :func:`dual_simplex` confirms its own): its solution replaces the updated inverse's (which after
+    many pivots can be off in more than the last bits: 3e-5 relative after 19 pivots, seen on a
+    resistibility map), and an LP whose basis that does not confirm (duals or residuals out) is
+    left unconverged. In place."""
+    idx = np.flatnonzero(conv & (piv > 0))
+    if idx.size == 0:
+        return
+    shared = M.ndim == 2
+    A = act[idx]
+    Bf, good = inverses(M[A] if shared else np.take_along_axis(M[idx], A[:, :, None], axis=1))
+    H = h[idx]
+    zf = np.einsum("bij,bj->bi", Bf, np.take_along_axis(H, A, axis=1))
+    r = (zf @ M.T if shared else np.einsum("brj,bj->br", M[idx], zf)) - H
+    ok = good & ((-sign * Bf[:, cost_row, :]).min(axis=1) >= -1e-9) & (r.max(axis=1) <= eps[idx])
+    z[idx[ok]] = zf[ok]
+    conv[idx[~ok]] = False
 
 
 def inverses(Ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
