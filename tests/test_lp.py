@@ -291,3 +291,21 @@ def test_many_returns_each_end_bases_own_solution():
         Bf, good = inverses(M[A] if shared else np.take_along_axis(M[c], A[:, :, None], axis=1))
         fresh = np.einsum("bij,bj->bi", Bf, np.take_along_axis(h[c], A, axis=1))
         np.testing.assert_allclose(out.z[c], fresh, rtol=0, atol=1e-14 * np.abs(fresh).max())
+
+
+def test_a_basis_singular_to_rounding_is_refused():
+    # two of the start basis's rows equal to 1e-14: its inverse is rounding (condition ~1e14), so
+    # the dual simplex refuses it (None: its caller solves with HiGHS), and the vectorised one
+    # leaves that LP unconverged; a well-conditioned start still solves
+    from graspsim.measure.lp import MAX_CONDITION, _inverse, inverses
+
+    rng = np.random.default_rng(4)
+    M, h, start = _boxed_lp(rng, R=20, n=4)
+    bad = M.copy()
+    bad[start[1]] = bad[start[0]] + 1e-14 * rng.normal(size=4)
+    assert _inverse(bad[start]) is None and not inverses(bad[start][None])[1][0]
+    assert np.linalg.cond(bad[start]) > MAX_CONDITION
+    assert dual_simplex(bad, h, 3, 1.0, start, 1e-12, 200) is None
+    many = dual_simplex_many(np.stack([bad, M]), np.stack([h, h]), 3, 1.0, np.stack([start, start]), None, 200)
+    assert not many.converged[0] and many.converged[1]
+    assert dual_simplex(M, h, 3, 1.0, start, 1e-12, 200)[0] == "optimal"

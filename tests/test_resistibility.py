@@ -258,3 +258,27 @@ def test_map_points_settled_in_a_batch_are_their_bases_own_solutions():
     pts = np.array([4498, 4489])
     ref = rho_lps(force_model(cs, ows.origin, 8), -ows.wrenches[pts])
     np.testing.assert_allclose(r.corner[pts], ref, rtol=1e-9, atol=0)
+
+
+def test_map_of_a_marginal_grasp_takes_no_ray_from_a_poor_basis():
+    # three fingers on a box's bottom and x faces: the interior-force margin is 0 (to 5e-17), not
+    # force closure. The interior-force LP ends on a basis that, as a gauge-LP basis, is singular
+    # to rounding (duals of 8e15); the dual simplex took a "Farkas ray" from it that was 0.17 away
+    # from one and zeroed the map at points whose literal LP gives rho 0.57-0.83. Such a basis
+    # now counts as singular (lp.MAX_CONDITION) and a ray is checked before it is used
+    mesh = trimesh.creation.box((0.1, 0.06, 0.02)).subdivide().subdivide().subdivide()
+    ows = g.ObjectWrenchSpace.from_mesh(mesh)
+    cs = [g.Contact(p, n, mu, f) for p, n, mu, f in (
+        ([0.019662714668880657, 0.028600550250368936, -0.010000000000000002],
+         [-0.0, -0.0, -1.0], 0.47945177247692805, 0.7019881620164703),
+        ([-0.049999999999999996, 0.008514676383094109, 0.009619187788881252],
+         [-1.0, 0.0, -0.0], 0.47945177247692805, 1.017984623383255),
+        ([0.05, 0.008529640018520343, -0.008271828630847985],
+         [1.0, 0.0, 0.0], 0.47945177247692805, 1.5007376616784565),
+    )]
+    r = g.resistibility(ows, cs, 8)
+    assert not r.force_closure and r.minimum == 0.0
+    pts = np.array([1504, 1525, 1912])
+    ref = rho_lps(force_model(cs, ows.origin, 8), -ows.wrenches[pts])
+    assert ref.min() > 0.5
+    np.testing.assert_allclose(r.corner[pts], ref, rtol=1e-9, atol=0)

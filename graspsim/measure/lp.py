@@ -274,6 +274,8 @@ def dual_simplex(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, activ
             ray = np.zeros(M.shape[0])
             ray[q] = 1.0
             ray[active] = np.maximum(-w, 0.0)
+            if np.abs(ray @ M).max() > 1e-9 * np.abs(M).max() * ray.sum():
+                return None  # not a Farkas ray after all (rounding in a poor basis): the caller decides
             return "infeasible", ray
         active[i] = q
         # row i of the basis becomes M[q]: inv' = inv - inv[:, i] (w - e_i) / w_i
@@ -291,15 +293,24 @@ def dual_simplex(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, activ
 _EYES: dict = {}
 
 
+#: a basis whose condition (estimated as ``n max|B| max|inv(B)|``) is above this counts as singular:
+#: its inverse, duals and rays would be rounding (seen: a degenerate interior-force basis of a
+#: marginal grasp with duals of 8e15 and a "Farkas ray" 0.17 away from one)
+MAX_CONDITION = 1e12
+
+
 def _inverse(B: np.ndarray) -> np.ndarray | None:
     """``inv(B)`` of a small square matrix by LAPACK's ``gesv`` (B X = I, as ``np.linalg.inv``
-    solves it, without its wrapper's cost: a quarter of the time at n = 4..8), None where singular."""
+    solves it, without its wrapper's cost: a quarter of the time at n = 4..8), None where singular
+    or worse conditioned than :data:`MAX_CONDITION`."""
     n = B.shape[0]
     eye = _EYES.get(n)
     if eye is None:
         eye = _EYES[n] = np.eye(n)
     _, _, X, info = _gesv(B, eye)
-    return X if info == 0 else None
+    if info != 0 or not n * np.abs(B).max() * np.abs(X).max() <= MAX_CONDITION:
+        return None
+    return X
 
 
 class ManySolved(NamedTuple):
@@ -403,9 +414,10 @@ def _confirm(M, h, cost_row, sign, act, z, conv, piv, eps) -> None:
 
 
 def inverses(Ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Inverses of a stack of square matrices; singular ones flagged False (and left as zeros)."""
+    """Inverses of a stack of square matrices; singular ones, and ones worse conditioned than
+    :data:`MAX_CONDITION` (as :func:`_inverse` judges them), flagged False."""
     try:
-        return np.linalg.inv(Ms), np.ones(len(Ms), dtype=bool)
+        out, ok = np.linalg.inv(Ms), np.ones(len(Ms), dtype=bool)
     except np.linalg.LinAlgError:
         out = np.zeros_like(Ms)
         ok = np.zeros(len(Ms), dtype=bool)
@@ -415,7 +427,11 @@ def inverses(Ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
                 ok[i] = True
             except np.linalg.LinAlgError:
                 pass
-        return out, ok
+    if len(Ms):
+        n = Ms.shape[-1]
+        cond = n * np.abs(Ms).max(axis=(1, 2)) * np.abs(out).max(axis=(1, 2))
+        ok &= cond <= MAX_CONDITION  # (NaN: False)
+    return out, ok
 
 
 def _csc(A: np.ndarray):
