@@ -239,7 +239,7 @@ def main() -> None:
     for cs in fc[:3]:
         model = force_model(cs, ows.origin, 8)
         t = time.perf_counter()
-        rho_lps(model, -ows.wrenches[sub])
+        rho_lps(model, -ows.wrenches[sub], exact=False)  # HiGHS's own values: the paper's route
         lit.append((time.perf_counter() - t) / len(sub) * len(ows) * 1e3)
     t_lit = statistics.median(lit)
     row(f"literal route (one LP per point; {len(sub)} of {len(ows)}, scaled)", t_lit, fl,

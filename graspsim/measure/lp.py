@@ -180,36 +180,44 @@ class LinearProgram:
         as HiGHS has them now) by one linear solve: HiGHS reports its iterate, which can be off
         by its (absolute) tolerances times the LP's conditioning; the basis itself is exact.
 
-        Nonbasic columns sit at the bound their status names (0 if free), nonbasic rows hold
-        ``A_r x`` at theirs; the basic columns follow. None where that system is singular or
-        its solution leaves a bound by more than ``rel`` of the data's scale (keep HiGHS's)."""
-        b = self.h.getBasis()
-        S = self._hs.HighsBasisStatus
-        cst, rst = list(b.col_status), list(b.row_status)
-        A = np.asarray(A, float)
-        basic_c = np.array([v == S.kBasic for v in cst])
-        nb_r = np.array([v != S.kBasic for v in rst])
-        if basic_c.sum() != nb_r.sum():
+        Nonbasic columns sit at their bound (the finite one; where both are finite and differ,
+        the one their status names; 0 if free), nonbasic rows hold ``A_r x`` at theirs; the basic
+        columns follow. None where that system is singular or its solution leaves a bound by
+        more than ``rel`` of the data's scale (keep HiGHS's)."""
+        bv = self.h.getBasicVariables()[1]
+        cols = bv[bv >= 0]
+        basic_rows = -1 - bv[bv < 0]
+        nonbasic = np.ones(A.shape[0], dtype=bool)
+        nonbasic[basic_rows] = False
+        rows = np.flatnonzero(nonbasic)
+        if rows.size != cols.size:
             return None
-        def at(status, lo, hi):
-            up = np.array([v == S.kUpper for v in status])
-            zero = np.array([v == S.kZero for v in status])
-            return np.where(up, hi, np.where(zero, 0.0, lo))
-        x = np.where(basic_c, 0.0, at(cst, np.asarray(col_lo, float), np.asarray(col_hi, float)))
-        if not np.isfinite(x).all():
+        x = _bound_values(col_lo, col_hi)
+        value = _bound_values(row_lo, row_hi)
+        if _two_bounds(col_lo, col_hi) or _two_bounds(row_lo, row_hi):
+            # a variable between two finite bounds: a nonbasic one is at the bound HiGHS says
+            x, value = self._status_values(x, value, col_lo, col_hi, row_lo, row_hi)
+        x[cols] = 0.0
+        value = value[rows]
+        Ar = A[rows]
+        _, _, xb, info = _gesv(Ar[:, cols], value - Ar @ x)
+        if info != 0:
             return None
-        rhs = at(rst, np.asarray(row_lo, float), np.asarray(row_hi, float))[nb_r] - A[nb_r][:, ~basic_c] @ x[~basic_c]
-        try:
-            x[basic_c] = np.linalg.solve(A[nb_r][:, basic_c], rhs)
-        except np.linalg.LinAlgError:
-            return None
-        scale = max(1.0, float(np.abs(x).max()))
+        x[cols] = xb
         ax = A @ x
-        eps = rel * scale * max(1.0, float(np.abs(A).max()))
-        if not (np.isfinite(x).all() and (x >= np.asarray(col_lo) - eps).all() and (x <= np.asarray(col_hi) + eps).all()
-                and (ax >= np.asarray(row_lo) - eps).all() and (ax <= np.asarray(row_hi) + eps).all()):
-            return None
-        return x
+        eps = rel * max(1.0, float(np.abs(x).max())) * max(1.0, float(np.abs(A).max()))
+        worst = max(float(np.max(col_lo - x)), float(np.max(x - col_hi)), float(np.max(row_lo - ax)),
+                    float(np.max(ax - row_hi)))
+        return x if worst <= eps else None  # (NaN: None)
+
+    def _status_values(self, x, value, col_lo, col_hi, row_lo, row_hi):
+        """:meth:`basic_solution`'s bound values where a variable has two finite bounds: the upper
+        one where HiGHS's basis status says so."""
+        b = self.h.getBasis()
+        up = self._hs.HighsBasisStatus.kUpper
+        cu = np.array([v == up for v in b.col_status]) & np.isfinite(col_hi)
+        ru = np.array([v == up for v in b.row_status]) & np.isfinite(row_hi)
+        return np.where(cu, col_hi, x), np.where(ru, row_hi, value)
 
     def basis(self) -> tuple[np.ndarray, np.ndarray]:
         """Nonbasic masks ``(rows at a bound, cols at a bound)`` of the last optimal basis."""
@@ -432,6 +440,16 @@ def inverses(Ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         cond = n * np.abs(Ms).max(axis=(1, 2)) * np.abs(out).max(axis=(1, 2))
         ok &= cond <= MAX_CONDITION  # (NaN: False)
     return out, ok
+
+
+def _bound_values(lo, hi) -> np.ndarray:
+    """Each variable's finite bound (the lower where both are), 0 where it is free."""
+    return np.where(np.isfinite(lo), lo, np.where(np.isfinite(hi), hi, 0.0))
+
+
+def _two_bounds(lo, hi) -> bool:
+    """Whether some variable has two finite, different bounds."""
+    return bool((np.isfinite(lo) & np.isfinite(hi) & (lo != hi)).any())
 
 
 def _csc(A: np.ndarray):

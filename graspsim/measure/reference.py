@@ -41,11 +41,14 @@ def minkowski_points(model: ForceModel) -> np.ndarray:
     return out
 
 
-def rho_lps(model: ForceModel, D: np.ndarray, generators: str = "primitive", load=None) -> np.ndarray:
+def rho_lps(model: ForceModel, D: np.ndarray, generators: str = "primitive", load=None,
+            exact: bool = True) -> np.ndarray:
     """``rho(d)`` over the bounded a-GWS for every row of ``D``, one LP each (eq. 12).
 
     load : a wrench ``w`` besides the push: ``max {rho >= 0 : rho d - w in H<=}``, 0 where no
-    ``rho >= 0`` is feasible (the grasp cannot hold the load)."""
+    ``rho >= 0`` is feasible (the grasp cannot hold the load). exact : each value is its LP's
+    final basis's own solution (:meth:`LinearProgram.basic_solution`, about 0.1 ms more an LP);
+    False takes HiGHS's reported objective (the paper's literal route as a speed baseline)."""
     dw = model.dw
     w = np.zeros(dw) if load is None else np.asarray(load, float)
     if generators == "primitive":
@@ -87,8 +90,8 @@ def rho_lps(model: ForceModel, D: np.ndarray, generators: str = "primitive", loa
             return 0.0
         if status != "optimal":
             return np.inf
-        exact = lp.basic_solution(A, rlo, rhi, clo, chi)  # HiGHS's iterate can be off (a marginal grasp)
-        return obj if exact is None else float(exact[N])
+        x = lp.basic_solution(A, rlo, rhi, clo, chi) if exact else None  # HiGHS's iterate can be off
+        return obj if x is None else float(x[N])
 
     for k, d in enumerate(D):
         rho = solve(d)
