@@ -133,7 +133,7 @@ class LinearProgram:
         self.n_solves += 1
         ms = self.h.getModelStatus()
         MS = self._hs.HighsModelStatus
-        if ms not in (MS.kOptimal, MS.kInfeasible, MS.kUnbounded, MS.kUnboundedOrInfeasible):
+        if not self._verdict(ms):
             ms = self._retry(ms)
         if ms == MS.kOptimal:
             sol = self.h.getSolution()
@@ -154,7 +154,6 @@ class LinearProgram:
         """Solve again after a run that ended with model status ``ms``, no verdict (unknown, or a
         time or iteration limit): from scratch with presolve, then with the primal simplex. The
         model status of the first try that gives a verdict (else of the last; ``ms`` if none ran)."""
-        MS = self._hs.HighsModelStatus
         for name, value in self._RETRIES:
             _, back = self.h.getOptionValue(name)
             self.h.clearSolver()
@@ -162,9 +161,14 @@ class LinearProgram:
             self.h.run()
             ms = self.h.getModelStatus()
             self.h.setOptionValue(name, back)
-            if ms in (MS.kOptimal, MS.kInfeasible, MS.kUnbounded, MS.kUnboundedOrInfeasible):
+            if self._verdict(ms):
                 break
         return ms
+
+    def _verdict(self, ms) -> bool:
+        """Whether model status ``ms`` says what the LP is (optimal, infeasible or unbounded)."""
+        MS = self._hs.HighsModelStatus
+        return ms in (MS.kOptimal, MS.kInfeasible, MS.kUnbounded, MS.kUnboundedOrInfeasible)
 
     def __del__(self) -> None:
         h = getattr(self, "h", None)
@@ -368,10 +372,7 @@ def dual_simplex_many(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, 
     for it in range(max_pivots + 1):
         if live.size == 0:
             break
-        mu = -sign * B[:, cost_row, :]  # duals of the active rows
-        ok = mu.min(axis=1) >= -1e-9
-        zl = np.einsum("bij,bj->bi", B, np.take_along_axis(H, A, axis=1))
-        r = (zl @ M.T if shared else np.einsum("brj,bj->br", Ml, zl)) - H  # feasible where <= eps
+        mu, ok, zl, r = _basic(M if shared else Ml, B, A, H, cost_row, sign)
         q = np.argmax(r, axis=1)
         fin = ok & (r[np.arange(live.size), q] <= E)
         idx = live[fin]
@@ -410,15 +411,23 @@ def _confirm(M, h, cost_row, sign, act, z, conv, piv, eps) -> None:
     idx = np.flatnonzero(conv & (piv > 0))
     if idx.size == 0:
         return
-    shared = M.ndim == 2
+    Mi = M if M.ndim == 2 else M[idx]
     A = act[idx]
-    Bf, good = inverses(M[A] if shared else np.take_along_axis(M[idx], A[:, :, None], axis=1))
-    H = h[idx]
-    zf = np.einsum("bij,bj->bi", Bf, np.take_along_axis(H, A, axis=1))
-    r = (zf @ M.T if shared else np.einsum("brj,bj->br", M[idx], zf)) - H
-    ok = good & ((-sign * Bf[:, cost_row, :]).min(axis=1) >= -1e-9) & (r.max(axis=1) <= eps[idx])
+    Bf, good = inverses(Mi[A] if Mi.ndim == 2 else np.take_along_axis(Mi, A[:, :, None], axis=1))
+    _, dual_ok, zf, r = _basic(Mi, Bf, A, h[idx], cost_row, sign)
+    ok = good & dual_ok & (r.max(axis=1) <= eps[idx])
     z[idx[ok]] = zf[ok]
     conv[idx[~ok]] = False
+
+
+def _basic(M, B, A, H, cost_row, sign):
+    """For stacked bases (active rows ``A``, inverses ``B``) of LPs with rows ``M`` (shared (R, n)
+    or stacked (b, R, n)) and right-hand sides ``H``: ``(duals, duals >= 0, basic solutions,
+    row residuals)``, a solution feasible where its residuals are <= eps."""
+    mu = -sign * B[:, cost_row, :]
+    z = np.einsum("bij,bj->bi", B, np.take_along_axis(H, A, axis=1))
+    r = (z @ M.T if M.ndim == 2 else np.einsum("brj,bj->br", M, z)) - H
+    return mu, mu.min(axis=1) >= -1e-9, z, r
 
 
 def inverses(Ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
