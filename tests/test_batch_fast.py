@@ -113,6 +113,33 @@ def test_numpy_interior_force_lp_decides_force_closure_as_highs():
         assert abs(f.center(st)[0] - sv.center()[0]) <= 1e-12 * sv.model.scale
 
 
+def test_interior_force_lp_from_its_crash_basis_is_the_far_box_lp():
+    # the first basis near the optimum (the bound on s and independent rows of C, tightest first) is
+    # dual feasible and ends where the far box's first basis ends: the same margin, in fewer pivots
+    from graspsim.measure.lp import dual_simplex
+
+    used, fewer, total = 0, 0, 0
+    for ows, cs, s in _cases(5, 60):
+        sv = GaugeSolver(prepare(ows, cs, s, None, scaled=True, check=False))
+        if not sv.full_rank or sv.m == 0:
+            continue
+        total += 1
+        M, h, far, eps = sv._center_rows()
+        crash = sv._crash()
+        if crash is None:
+            continue
+        assert crash[0] == len(sv.b) and len(set(crash.tolist())) == sv.m + 1
+        a, b = dual_simplex(M, h, sv.m, -1.0, crash, eps, 300), dual_simplex(M, h, sv.m, -1.0, far, eps, 300)
+        assert a is not None and a[0] == "optimal" and b is not None
+        assert abs(a[2][-1] - b[2][-1]) <= 1e-12 * sv.model.scale
+        assert abs(sv.center()[0] - b[2][-1]) <= 1e-12 * sv.model.scale
+        used += 1
+        pivots = [next(k for k in range(301) if dual_simplex(M, h, sv.m, -1.0, st, eps, k) is not None)
+                  for st in (crash, far)]
+        fewer += pivots[0] < pivots[1]
+    assert total >= 20 and used >= 0.9 * total and fewer >= 0.6 * used
+
+
 def test_vectorised_dual_simplex_equals_single_lps():
     rng = np.random.default_rng(4)
     B, R, n = 30, 40, 5

@@ -268,3 +268,85 @@ def test_face_grouped_hierarchy_holds_whole_faces_and_gives_the_plain_measure():
             assert q.value == pytest.approx(other, rel=1e-9, abs=1e-12)
         done[q.force_closure] += 1
     assert min(done.values()) >= 2, done
+
+
+def test_nearest_faces_is_closest_many_decided_by_bounds(monkeypatch):
+    # the contact checks' nearest faces: points well inside a face are decided by bounds alone (no
+    # closest-point routine); points on edges and corners, off the surface or anywhere fall back to
+    # closest_many; every answer is closest_many's (faces where the nearest is unique, feet, distances)
+    from graspsim.measure.geometry import closest_on_triangles
+
+    rng = np.random.default_rng(23)
+    noisy = trimesh.creation.icosphere(3, 0.05)
+    noisy.vertices += rng.normal(scale=0.002, size=noisy.vertices.shape)
+    meshes = [trimesh.creation.torus(0.06, 0.02, major_sections=30, minor_sections=12), noisy,
+              trimesh.creation.cylinder(radius=0.03, height=0.08, sections=120),  # a split index
+              trimesh.creation.box((0.1, 0.06, 0.02))]
+    plain = g.ObjectWrenchSpace.closest_many
+    for mesh in meshes:
+        ows = g.ObjectWrenchSpace.from_mesh(mesh)
+        tri = ows.vertices[ows.face_vertices]
+        k = 60
+        f = rng.integers(len(tri), size=k)
+        bary = 0.05 + 0.85 * rng.dirichlet([1, 1, 1], size=k)  # every coordinate >= 0.05
+        inner = np.einsum("ij,ijk->ik", bary, tri[f])
+        e = rng.random((20, 1))
+        edge = e * tri[f[:20], 0] + (1 - e) * tri[f[:20], 1]
+        corner = ows.vertices[rng.choice(len(ows.vertices), 10)]
+        off = np.einsum("ij,ijk->ik", rng.dirichlet([1, 1, 1], size=200), tri[rng.integers(len(tri), size=200)])
+        off += rng.normal(scale=1e-3 * ows.size, size=off.shape)  # near the surface, inside and out
+        lo, hi = ows.bounds
+        anywhere = lo + rng.random((10, 3)) * (hi - lo)
+        P = np.vstack([inner, edge, corner, off, anywhere])
+        asked = []
+
+        def spy(self, points, _plain=plain, _asked=asked):
+            _asked.append(len(points))
+            return _plain(self, points)
+
+        monkeypatch.setattr(g.ObjectWrenchSpace, "closest_many", spy)
+        ows.nearest_faces(inner)
+        assert asked == []  # well inside a face: decided by the bounds alone
+        faces, feet, dist = ows.nearest_faces(P)
+        monkeypatch.setattr(g.ObjectWrenchSpace, "closest_many", plain)
+        assert 0 < sum(asked) <= len(P) - k  # only the points that are not well inside a face
+        ref_faces, ref_feet, ref_dist = ows.closest_many(P)
+        assert np.abs(dist - ref_dist).max() <= 1e-12 * ows.size
+        assert np.abs(feet - ref_feet).max() <= 1e-12 * ows.size
+        assert np.array_equal(faces[:k], ref_faces[:k]) and np.array_equal(faces[:k], f)
+        for i in np.flatnonzero(faces != ref_faces):  # elsewhere only ties differ
+            d = np.linalg.norm(closest_on_triangles(P[i], tri[[faces[i], ref_faces[i]]]) - P[i], axis=1)
+            assert abs(d[0] - d[1]) <= 1e-12 * ows.size
+    # a point 10 um above a box's top face (its projection well inside it) beside a 5 um fence whose
+    # nearest point, its top edge, is nearer than the top face although its projection misses it
+    box = trimesh.creation.box((0.1, 0.06, 0.02))
+    h, top = 1e-5, 0.01
+    fence = np.array([[5e-6, -1e-3, top], [5e-6, 1e-3, top], [5e-6, 0.0, top + h / 2]])
+    v = np.vstack([box.vertices, fence])
+    f = np.vstack([box.faces, [[len(box.vertices), len(box.vertices) + 1, len(box.vertices) + 2]]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ows3 = g.ObjectWrenchSpace.from_mesh(trimesh.Trimesh(v, f, process=False))
+    p = np.array([[0.0, 0.0, top + h]])
+    assert ows3.nearest_faces(p)[0][0] == ows3.closest_many(p)[0][0] == len(f) - 1
+    assert ows3.nearest_faces(p)[2][0] == pytest.approx(np.hypot(5e-6, h / 2), rel=1e-9)
+    # a sliver (an angle of 1e-5 rad): its barycentric coordinates are rounding, so points on it
+    # go to closest_many, and every answer is closest_many's
+    v = np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [0.0, 0.05, 0.0], [0.1, 0.0, 0.0], [0.1, 1e-6, 0.0]])
+    sheet = trimesh.Trimesh(v, [[0, 1, 2], [1, 3, 4]], process=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ows4 = g.ObjectWrenchSpace.from_mesh(sheet)
+    on_sliver = np.array([[0.06, 1e-7, 0.0], [0.09, 5e-7, 0.0]])
+    on_plain = np.array([[0.01, 0.01, 0.0], [0.02, 0.005, 0.0]])
+    asked.clear()
+    monkeypatch.setattr(g.ObjectWrenchSpace, "closest_many", spy)
+    got = ows4.nearest_faces(np.vstack([on_plain, on_sliver]))
+    monkeypatch.setattr(g.ObjectWrenchSpace, "closest_many", plain)
+    assert asked == [2]
+    ref = ows4.closest_many(np.vstack([on_plain, on_sliver]))
+    assert np.array_equal(got[0], ref[0]) and np.abs(got[2] - ref[2]).max() <= 1e-15
+    # a polygon: closest_many itself
+    ows2 = g.ObjectWrenchSpace.from_polygon(np.array(U_SHAPE))
+    P2 = rng.uniform(-0.05, 0.05, size=(30, 2))
+    assert all(np.array_equal(a, b) for a, b in zip(ows2.nearest_faces(P2), ows2.closest_many(P2)))

@@ -135,3 +135,33 @@ def test_per_point_phase_in_blocks_gives_the_same_gauge_and_spot(monkeypatch):
         if seen == 4:
             break
     assert seen == 4
+
+
+def test_float32_leaf_bounds_never_fall_below_float64_and_stay_tight():
+    # the positive branch's leaf bounds run in float32 with a rounding bound: every upper bound is at
+    # least the float64 one (exact products would be no higher), and within 1e-5 of the rows' scale;
+    # rows or boxes too large for float32 keep float64
+    from graspsim.measure import positive
+
+    rng = np.random.default_rng(31)
+    for mesh in (trimesh.creation.torus(0.06, 0.025, major_sections=40, minor_sections=24),
+                 trimesh.creation.icosphere(3, 0.05)):
+        ows = g.ObjectWrenchSpace.from_mesh(mesh)
+        tree = wrench_tree(ows)
+        X = positive._boxes(tree)
+        assert positive._boxes32(tree) is not None
+        for trial in range(40):
+            Q = rng.normal(size=(int(rng.integers(2, 120)), 6)) * 10.0 ** rng.uniform(-8, 8)
+            W = np.hstack([Q, np.abs(Q)])
+            leaves = None if trial % 2 else np.sort(rng.choice(X.shape[1], size=50, replace=False))
+            Xl = X if leaves is None else X[:, leaves]
+            P = W @ Xl
+            head, rest = positive._box_bounds(W, tree, leaves, first=True)
+            scale = np.abs(Q).sum(axis=1).max() * (np.abs(Xl[:6]) + Xl[6:]).max(axis=0)
+            assert np.all(head >= P[0]) and np.all(rest >= P[1:].max(axis=0))
+            assert np.all(head - P[0] <= 1e-5 * scale) and np.all(rest - P[1:].max(axis=0) <= 1e-5 * scale)
+            _, top = positive._box_bounds(W, tree, leaves, first=False)
+            assert np.all(top >= P.max(axis=0)) and np.all(top - P.max(axis=0) <= 1e-5 * scale)
+        big = np.hstack([Q, np.abs(Q)]) * 1e20  # beyond float32's safe range: the float64 route, bit for bit
+        _, top = positive._box_bounds(big, tree, None, first=False)
+        assert np.array_equal(top, (big @ X).max(axis=0))

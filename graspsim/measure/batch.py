@@ -129,7 +129,7 @@ def _check_surface(ows: ObjectWrenchSpace, grasps: list, surface_tol) -> None:
         if dims != {ows.dim}:
             _prefixed(g, _q.prepare, ows, cs, 8, surface_tol)  # raises the single call's error
     pts = np.array([c.point for cs in grasps for c in cs], dtype=float)
-    faces, feet, dists = ows.closest_many(pts)
+    faces, feet, dists = ows.nearest_faces(pts)
     ends = np.cumsum([len(cs) for cs in grasps])
     starts = ends - np.array([len(cs) for cs in grasps])
     if math.isfinite(limit):

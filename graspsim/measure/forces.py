@@ -213,6 +213,25 @@ def force_models(grasps, origin: np.ndarray, edges: int = 8) -> list[ForceModel]
     return out
 
 
+_ANGLES: dict = {}
+
+
+def _angles(s: int) -> tuple:
+    """For ``s`` pyramid sides, as :func:`_plain_models` broadcasts them: ``cos, sin`` of the side
+    normals' angles ``2 pi (j + 1/2) / s`` and of the edges' ``2 pi j / s`` (each (1, s, 1)), and
+    ``cos(pi / s)`` (computed once per ``s``, the same values)."""
+    out = _ANGLES.get(s)
+    if out is None:
+        phi = 2.0 * np.pi * (np.arange(s) + 0.5) / s
+        th = 2.0 * np.pi * np.arange(s) / s
+        out = (np.cos(phi)[None, :, None], np.sin(phi)[None, :, None], np.cos(np.pi / s),
+               np.cos(th)[None, :, None], np.sin(th)[None, :, None])
+        for a in out[:2] + out[3:]:
+            a.setflags(write=False)
+        _ANGLES[s] = out
+    return out
+
+
 def _plain_models(grasps, n: int, origin: np.ndarray, edges: int) -> list[ForceModel]:
     """:func:`force_model` of ``grasps`` of ``n`` plain contacts each (same rows and arithmetic)."""
     dim = len(origin)
@@ -231,11 +250,10 @@ def _plain_models(grasps, n: int, origin: np.ndarray, edges: int) -> list[ForceM
         t1 = _cross_rows(N, E)
         t1 = t1 / np.sqrt((t1 * t1).sum(axis=1))[:, None]
         t2 = _cross_rows(N, t1)
-        phi = 2.0 * np.pi * (np.arange(s) + 0.5) / s
-        m = np.cos(phi)[None, :, None] * t1[:, None, :] + np.sin(phi)[None, :, None] * t2[:, None, :]
-        sides = m + (mu * np.cos(np.pi / s))[:, None, None] * N[:, None, :]  # (k, s, 3)
-        th = 2.0 * np.pi * np.arange(s) / s
-        tang = np.cos(th)[None, :, None] * t1[:, None, :] + np.sin(th)[None, :, None] * t2[:, None, :]
+        cphi, sphi, chalf, cth, sth = _angles(s)
+        m = cphi * t1[:, None, :] + sphi * t2[:, None, :]
+        sides = m + (mu * chalf)[:, None, None] * N[:, None, :]  # (k, s, 3)
+        tang = cth * t1[:, None, :] + sth * t2[:, None, :]
         edge = F[:, None, None] * (-N[:, None, :] + mu[:, None, None] * tang)  # (k, s, 3)
         W = np.zeros((k, 6, 3))
         W[:, 0, 0] = W[:, 1, 1] = W[:, 2, 2] = 1.0

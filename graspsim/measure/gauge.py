@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dgeqp3 as _geqp3
 
 from graspsim.errors import SolverError
 from graspsim.measure.forces import ForceModel
@@ -83,8 +84,9 @@ def gauge_solvers(models) -> list["GaugeSolver"]:
 
 def center_bases(solvers) -> list:
     """For each full-rank solver, the final basis of its numpy interior-force LP found for all of one
-    shape at once (:func:`graspsim.measure.lp.dual_simplex_many`), or None (``center`` then starts
-    from the first basis). ``solver.center(start=basis)`` confirms it from a fresh inverse."""
+    shape at once (:func:`graspsim.measure.lp.dual_simplex_many`, each from its :meth:`GaugeSolver._crash`
+    basis where it has one), or None (``center`` then solves it alone). ``solver.center(start=basis)``
+    confirms it from a fresh inverse."""
     out: list = [None] * len(solvers)
     groups: dict = {}
     for i, sv in enumerate(solvers):
@@ -96,7 +98,8 @@ def center_bases(solvers) -> list:
         rows = [solvers[i]._center_rows() for i in idx]
         M = np.stack([r[0] for r in rows])
         h = np.stack([r[1] for r in rows])
-        start = np.stack([r[2] for r in rows])
+        crash = [solvers[i]._crash() for i in idx]
+        start = np.stack([r[2] if c is None else c for r, c in zip(rows, crash)])
         eps = np.array([r[3] for r in rows])
         found = dual_simplex_many(M, h, m, -1.0, start, eps, _CENTER_PIVOTS)
         for j, i in enumerate(idx):
@@ -188,18 +191,45 @@ class GaugeSolver:
         start = np.concatenate([[R], R + 1 + np.arange(m)])
         return M, h, start, 1e-12 * max(1.0, float(np.abs(b).max()))
 
+    def _crash(self) -> np.ndarray | None:
+        """A first basis of the interior-force LP near its optimum, or None: the bound on ``s`` and
+        ``m`` independent rows of ``C``, the tightest first, at the internal part of a push with half
+        of every cap (``A_cap^T b_cap / 2``: each finger pressing along its normal). Any such basis is
+        dual feasible (its duals are 1 on the bound, 0 elsewhere), so it only decides where the dual
+        simplex starts: half the pivots of the far box's first basis on the benchmark grasps. The rows
+        come from a column-pivoted QR of ``C^T``, each row weighted by ``1 / slack``."""
+        R, m = self.C.shape
+        cap = ~self.model.side
+        if m == 0 or not cap.any():
+            return None
+        x = 0.5 * (self.model.A[cap].T @ self.model.b[cap])
+        slack = self.b - self.C @ (self.N.T @ x)
+        w = 1.0 / (np.maximum(slack, 0.0) + 1e-3 * max(float(np.abs(self.b).max()), 1e-300))
+        qr, jpvt, _, _, info = _geqp3(np.asfortranarray((self.C * w[:, None]).T))
+        d = np.abs(np.diagonal(qr)[:m])
+        if info != 0 or d.size < m or not d[-1] > 1e-9 * d[0]:
+            return None
+        return np.concatenate([[R], np.sort(jpvt[:m] - 1)])
+
     def _center_dual(self, start: np.ndarray | None = None) -> tuple[float, np.ndarray] | None:
         """The interior-force LP by the dual simplex in numpy (no HiGHS model to build).
 
         Rows of ``z = (y, s)``: ``C y + s <= b``; ``s <= max b`` (the bound HiGHS gets as a
         column bound); a far box ``|y_i| c_i <= _BOX`` that makes the first basis (the bound
-        on ``s`` and one box row per ``y_i``: duals 1 and 0) dual feasible. None where the box
-        binds with a nonzero dual at the end, or a basis is singular, or the pivots run out:
+        on ``s`` and one box row per ``y_i``: duals 1 and 0) dual feasible. Without ``start`` it
+        starts from :meth:`_crash`'s basis, and from the far box's where that one fails. None where
+        the box binds with a nonzero dual at the end, or a basis is singular, or the pivots run out:
         the caller solves it with HiGHS.
         """
         R, m = self.C.shape
         M, h, first, eps = self._center_rows()
-        out = dual_simplex(M, h, m, -1.0, first if start is None else start, eps, _CENTER_PIVOTS)
+        out = None
+        if start is None:
+            crash = self._crash()
+            if crash is not None:
+                out = dual_simplex(M, h, m, -1.0, crash, eps, _CENTER_PIVOTS)
+        if out is None:
+            out = dual_simplex(M, h, m, -1.0, first if start is None else start, eps, _CENTER_PIVOTS)
         if out is None or out[0] != "optimal":
             return None
         _, active, z, mu, _ = out

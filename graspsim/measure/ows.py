@@ -35,6 +35,10 @@ MAX_COORDINATE = 1e50
 MIN_EXTENT = 1e-50
 
 
+#: faces with ``(2 area)^2 <= _SLIVER |ab|^2 |ac|^2`` (an angle below ~0.06 deg) are slivers to
+#: :meth:`ObjectWrenchSpace.nearest_faces`: bounded by their plane alone, never decided there
+_SLIVER = 1e-6
+
 #: faces per slab of the vectorised OWS build (bounds its temporaries, keeps them in cache)
 _SLAB = 1 << 17
 
@@ -421,6 +425,75 @@ class ObjectWrenchSpace:
         best_feet[owner[first]] = feet[first]
         best[owner[first]] = dist[first]
         return faces, best_feet, best
+
+    def nearest_faces(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`closest_many`'s ``(faces, feet, distances)`` for points on (or very near) the
+        surface, decided by bounds where it can be (the contact checks of every grasp).
+
+        A point whose projection on the plane of a face falls inside it is at the plane distance
+        from that face; any other face is at least as far as its plane and the line of its nearest
+        violated edge, combined. Where one inside face is nearer than every other face's bound by
+        more than ``tol.incident`` of the size (the faces that "meet" at a foot), and nearer than
+        any face whose centroid is farther than the largest face radius plus ``2 tol.surface``
+        of the size can be, it is the nearest face, unambiguously, and its foot is the projection.
+        Other points (on or near an edge or corner, off the surface, or near a sliver face, whose
+        barycentric coordinates rounding could flip) get :meth:`closest_many`; 2D objects always do."""
+        P = np.asarray(points, dtype=float)
+        if self.dim != 3 or not len(P):
+            return self.closest_many(P)
+        tree, ids, radius = self.face_index()
+        reach = 2.0 * tol.surface * self.size  # faces beyond radius + reach are farther than reach
+        cands = tree.query_ball_point(P, radius + reach)
+        lens = np.fromiter((len(c) for c in cands), dtype=np.int64, count=len(P))
+        if not lens.all():  # no face within reach: those points are not decided here
+            if not lens.any():
+                return self.closest_many(P)
+            faces, feet, dist = np.empty(len(P), dtype=np.int64), np.empty_like(P), np.empty(len(P))
+            for part, fn in ((lens > 0, self.nearest_faces), (lens == 0, self.closest_many)):
+                faces[part], feet[part], dist[part] = fn(P[part])
+            return faces, feet, dist
+        owner = np.repeat(np.arange(len(P)), lens)
+        face = ids[np.concatenate([np.asarray(c, dtype=np.int64) for c in cands])]
+        if self._cache["index_split"]:  # pieces of one face: one pair per (point, face)
+            _, first = np.unique(owner * len(self.face_vertices) + face, return_index=True)
+            owner, face = owner[first], face[first]
+            lens = np.bincount(owner, minlength=len(P))
+        tri = self.vertices[self.face_vertices[face]]
+        a = tri[:, 0]
+        e = tri[:, 1:] - a[:, None]  # (k, 2, 3) edges ab, ac
+        q = P[owner] - a
+        normal = self.face_normals[face]
+        s = np.einsum("ij,ij->i", q, normal)  # signed distance to the plane
+        g = np.einsum("kij,klj->kil", e, e)  # Gram matrix of the edges
+        r = np.einsum("kij,kj->ki", e, q)
+        den = g[:, 0, 0] * g[:, 1, 1] - g[:, 0, 1] ** 2  # (twice the area)^2 > 0: no degenerate face is indexed
+        bary = np.empty((len(face), 3))  # barycentric coordinates of the projection: (u, v, w)
+        bary[:, 1] = (g[:, 1, 1] * r[:, 0] - g[:, 0, 1] * r[:, 1]) / den
+        bary[:, 2] = (g[:, 0, 0] * r[:, 1] - g[:, 0, 1] * r[:, 0]) / den
+        bary[:, 0] = 1.0 - bary[:, 1] - bary[:, 2]
+        sq = np.empty_like(bary)  # the squared edges opposite the corners a, b, c
+        sq[:, 0] = g[:, 0, 0] + g[:, 1, 1] - 2.0 * g[:, 0, 1]
+        sq[:, 1], sq[:, 2] = g[:, 1, 1], g[:, 0, 0]
+        # in-plane distance to the line of the edge opposite each negative coordinate (height x -coordinate)
+        out = np.maximum((-bary * np.sqrt(den[:, None] / np.maximum(sq, 1e-300))).max(axis=1), 0.0)
+        # a sliver's coordinates carry its rounding over sin^2 of its sharpest angle: only its plane counts
+        sliver = den <= _SLIVER * g[:, 0, 0] * g[:, 1, 1]
+        inside = (out == 0.0) & ~sliver
+        bound = np.where(inside | sliver, np.abs(s), np.hypot(s, out))
+        starts = np.cumsum(lens) - lens  # the pairs of a point are consecutive
+        key = np.where(inside, bound, np.inf)
+        near = np.minimum.reduceat(key, starts)
+        best = inside & (key == near[owner])
+        count = np.add.reduceat(best, starts)
+        others = np.minimum.reduceat(np.where(best, np.inf, bound), starts)
+        ok = (count == 1) & (near + tol.incident * self.size < np.minimum(others, reach))
+        k = np.maximum.reduceat(np.where(best, np.arange(len(face)), 0), starts)  # its best pair where ok
+        faces, dist = face[k], np.abs(s[k])
+        feet = P - s[k, None] * normal[k]
+        if not ok.all():
+            bad = np.flatnonzero(~ok)
+            faces[bad], feet[bad], dist[bad] = self.closest_many(P[bad])
+        return faces, feet, dist
 
 
 def _check_extent(v: np.ndarray, what: str) -> None:

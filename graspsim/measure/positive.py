@@ -41,22 +41,76 @@ class _Policy:
         return _first_and_rest(self.tQ, DT)
 
     def leaf_bounds(self, tree: WrenchTree, leaves: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Over whole leaves (all, or the given ones): (the largest facet value ``t . d``, an upper
-        bound on gamma)."""
+        """Over whole leaves (all, or the given ones): (about the largest facet value ``t . d``, an
+        upper bound on gamma). The products run in float32 where :func:`_box_bounds` can bound their
+        rounding (the upper bounds stay valid; the facet values only rank leaves)."""
         if self._leaf is None:
             self._leaf = np.hstack([self.tQ, np.abs(self.tQ)])
-        return _first_and_rest(self._leaf, _boxes(tree) if leaves is None else _boxes(tree)[:, leaves])
+        first, rest = _box_bounds(self._leaf, tree, leaves, first=True)
+        return first, first + np.maximum(rest, 0.0)
+
+
+#: float32 leaf bounds: relative to ``sum_j |w_j| (|c_j| + h_j)``, rounding both factors to float32
+#: and a 12-term dot costs at most 14 units of float32 roundoff (first order); 32 leave room. With
+#: every factor at most ``_F32_MAX`` (no overflow), what underflows (a factor or a product below
+#: float32's normal range) costs at most ``2**-150 _F32_MAX`` a term: ``_F32_ABS`` covers 24 of them
+_F32_REL = 2.0**-19
+_F32_MAX = 1e15
+_F32_ABS = 1e-28
+
+
+def _in_f32_range(a: np.ndarray) -> bool:
+    """Whether every ``|a|`` is at most :data:`_F32_MAX` (and finite)."""
+    return bool(np.abs(a).max(initial=0.0) <= _F32_MAX)
+
+
+def _boxes32(tree: WrenchTree):
+    """The leaf boxes in float32 with each leaf's ``max_j (|c_j| + h_j)`` (float64), or None where
+    some box coordinate is above :data:`_F32_MAX` (cached with the hierarchy)."""
+    if "boxes32" not in tree.memo:
+        B = _boxes(tree)
+        dw = B.shape[0] // 2
+        tree.memo["boxes32"] = (B.astype(np.float32), (np.abs(B[:dw]) + B[dw:]).max(axis=0)) if _in_f32_range(B) else None
+    return tree.memo["boxes32"]
+
+
+def _box_bounds(W: np.ndarray, tree: WrenchTree, leaves: np.ndarray | None, first: bool) -> tuple:
+    """Upper bounds over whole leaf boxes of ``W = [Q, |Q|]`` (rows ``q``): with ``first``, ``(row 0's,
+    the most of the other rows')``, else ``(None, the most of all rows')``, per leaf.
+
+    In float32 where the rows and the boxes are at most :data:`_F32_MAX` (1.75x faster at 12 x
+    2,000), each raised by its rounding bound ``_F32_REL max_r |q_r|_1 max_j (|c_j| + h_j) +
+    _F32_ABS``: never below the float64 value; else float64 (:func:`_head_and_rest`)."""
+    b32 = _boxes32(tree)
+    if b32 is not None and _in_f32_range(W):
+        X, mag = b32
+        if leaves is not None:
+            X, mag = X[:, leaves], mag[leaves]
+        W32 = W.astype(np.float32)
+        err = (_F32_REL * float(np.abs(W).sum(axis=1).max() / 2.0)) * mag + _F32_ABS
+        if first:
+            head, rest = _head_and_rest(W32, X)
+            return head.astype(np.float64) + err, rest.astype(np.float64) + err
+        return None, _rows_max(W32, X).astype(np.float64) + err
+    X = _boxes(tree) if leaves is None else _boxes(tree)[:, leaves]
+    return _head_and_rest(W, X) if first else (None, _rows_max(W, X))
 
 
 def _first_and_rest(W: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(W[0] @ X, W[0] @ X + max(0, max_r W[r] @ X))`` over the rows r >= 1, per column of ``X``:
-    a block of :data:`_BLOCK` columns at a time (one for a small object; on a big one the
-    products stay in cache: 2-3x faster than one product over 100k-200k columns)."""
+    """``(W[0] @ X, W[0] @ X + max(0, max_r W[r] @ X))`` over the rows r >= 1, per column of ``X``."""
+    head, rest = _head_and_rest(W, X)
+    return head, head + np.maximum(rest, 0.0)
+
+
+def _head_and_rest(W: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(W[0] @ X, max_r W[r] @ X)`` over the rows r >= 1, per column of ``X``: a block of
+    :data:`_BLOCK` columns at a time (one for a small object; on a big one the products stay in
+    cache: 2-3x faster than one product over 100k-200k columns)."""
     if X.shape[1] > _BLOCK:
-        parts = [_first_and_rest(W, X[:, a : a + _BLOCK]) for a in range(0, X.shape[1], _BLOCK)]
+        parts = [_head_and_rest(W, X[:, a : a + _BLOCK]) for a in range(0, X.shape[1], _BLOCK)]
         return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
     P = W @ X
-    return P[0], P[0] + np.maximum(P[1:].max(axis=0), 0.0)
+    return P[0], P[1:].max(axis=0)
 
 
 def _rows_max(W: np.ndarray, X: np.ndarray) -> np.ndarray:
@@ -128,7 +182,7 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
     if tree is None:
         alive = np.arange(K)
     else:
-        leaf_ub = _rows_max(np.hstack([Q0, np.abs(Q0)]), _boxes(tree))
+        leaf_ub = _box_bounds(np.hstack([Q0, np.abs(Q0)]), tree, None, first=False)[1]
         sizes = np.diff(tree.starts)
         best, stale = np.inf, 0
         for _ in range(_LEAF_ROUNDS):

@@ -164,12 +164,13 @@ def origin_offset(ows) -> float:
 
 
 def well_placed(ows: ObjectWrenchSpace) -> ObjectWrenchSpace:
-    """``ows``, or the same object's OWS about its box centre when its origin is far (cached)."""
-    if origin_offset(ows) <= ORIGIN_RANGE:
-        return ows
-    if "near_origin" not in ows._cache:
-        ows._cache["near_origin"] = ows.with_origin(box_centre(ows))
-    return ows._cache["near_origin"]
+    """``ows``, or the same object's OWS about its box centre when its origin is far (cached: an
+    OWS is immutable)."""
+    near = ows._cache.get("near_origin")
+    if near is None:  # False for itself (no reference cycle: an OWS is freed when its last user lets go)
+        near = False if origin_offset(ows) <= ORIGIN_RANGE else ows.with_origin(box_centre(ows))
+        ows._cache["near_origin"] = near
+    return ows if near is False else near
 
 
 def check_grasp_size(contacts, edges) -> None:

@@ -60,7 +60,7 @@ def check_contacts(ows, contacts, surface_tol=None) -> None:
     """Raise or warn for contacts off ``ows``'s surface or with normals that disagree with it."""
     limit = surface_limit(ows, surface_tol)
     P = np.array([c.point for c in contacts], dtype=float)
-    faces, feet, dists = ows.closest_many(P)
+    faces, feet, dists = ows.nearest_faces(P)
     if math.isfinite(limit):
         for i, c in enumerate(contacts):
             if float(dists[i]) > limit:
