@@ -595,3 +595,44 @@ def test_load_object_keeps_a_cavity_inward():
     shuffled = flip_faces(hollow, [0, 5, 13, 20])  # and a few faces wound the wrong way
     m = quiet(load_object, shuffled)
     assert m.volume == pytest.approx(0.1 * 0.06 * 0.04 - 0.05 * 0.03 * 0.02, rel=1e-12)
+
+
+def test_contact_checks_say_what_the_plain_nearest_face_route_says(monkeypatch):
+    # the contact checks find nearest faces by bounds where they can (ObjectWrenchSpace.nearest_faces);
+    # on two built-in scans, for contacts inside faces, on edges and corners and off the surface, with
+    # normals from exact to reversed, they raise and warn exactly what the closest-point route did
+    from graspsim.measure.surface import check_contacts
+
+    def outcome(ows, cs):
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always")
+            try:
+                check_contacts(ows, cs)
+                said = "ok"
+            except errors.GraspsimError as exc:
+                said = f"{type(exc).__name__}: {exc}"
+        return said, [f"{type(w.message).__name__}: {w.message}" for w in seen]
+
+    rng = np.random.default_rng(41)
+    kinds = set()
+    for name in ("rook", "lion"):
+        ows = g.ObjectWrenchSpace.from_mesh(builtin_object(name))
+        V, F = ows.vertices, ows.face_vertices
+        for t in range(80):
+            f = rng.integers(len(F), size=3)
+            e = rng.random(3)
+            bary = [rng.dirichlet([1, 1, 1], size=3), np.eye(3)[rng.integers(3, size=3)],
+                    np.c_[e, 1.0 - e, np.zeros(3)]][t % 3]  # inside, at corners, on edges
+            P = np.einsum("ij,ijk->ik", bary, V[F[f]])
+            if t % 4 == 3:
+                P += rng.normal(scale=ows.size * 1e-4 * [0.3, 3.0][t % 2], size=P.shape)
+            N = ows.face_normals[f] + rng.normal(scale=[0.0, 0.5, 1.5][t % 3], size=(3, 3))
+            cs = [g.Contact(p, n / np.linalg.norm(n), 0.5) for p, n in zip(P, N)]
+            new = outcome(ows, cs)
+            with monkeypatch.context() as m:
+                m.setattr(g.ObjectWrenchSpace, "nearest_faces", g.ObjectWrenchSpace.closest_many)
+                old = outcome(ows, cs)
+            assert new == old, (name, t)
+            kinds.add((new[0].split(":")[0], bool(new[1])))
+    assert {("ok", False), ("ok", True), ("ContactOffSurfaceError", False)} <= kinds
+    assert any(k[0] == "InwardNormalError" for k in kinds)

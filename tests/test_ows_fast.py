@@ -321,15 +321,23 @@ def test_nearest_faces_is_closest_many_decided_by_bounds(monkeypatch):
     # nearest point, its top edge, is nearer than the top face although its projection misses it
     box = trimesh.creation.box((0.1, 0.06, 0.02))
     h, top = 1e-5, 0.01
-    fence = np.array([[5e-6, -1e-3, top], [5e-6, 1e-3, top], [5e-6, 0.0, top + h / 2]])
+    fence = np.array([[0.01 + 5e-6, 1e-3, top], [0.01 + 5e-6, 3e-3, top], [0.01 + 5e-6, 2e-3, top + h / 2]])
     v = np.vstack([box.vertices, fence])
     f = np.vstack([box.faces, [[len(box.vertices), len(box.vertices) + 1, len(box.vertices) + 2]]])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         ows3 = g.ObjectWrenchSpace.from_mesh(trimesh.Trimesh(v, f, process=False))
-    p = np.array([[0.0, 0.0, top + h]])
+    p = np.array([[0.01, 2e-3, top + h]])  # off the top face's diagonal: inside one of its two triangles
     assert ows3.nearest_faces(p)[0][0] == ows3.closest_many(p)[0][0] == len(f) - 1
     assert ows3.nearest_faces(p)[2][0] == pytest.approx(np.hypot(5e-6, h / 2), rel=1e-9)
+    # a point 0.9 above a face's centroid and 0.3 from a corner of a face whose centroid lies beyond
+    # the index's reach: only a point within 2 tol.surface of the size of its face is decided by bounds
+    v = np.array([[1.0, 0, 0], [-0.5, 0.866, 0], [-0.5, -0.866, 0], [0.3, 0, 0.9], [1.5, 0.5, 0.9], [1.5, -0.5, 0.9]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ows5 = g.ObjectWrenchSpace.from_mesh(trimesh.Trimesh(v, [[0, 1, 2], [3, 4, 5]], process=False))
+    p = np.array([[0.0, 0.0, 0.9]])
+    assert ows5.nearest_faces(p)[0][0] == 1 and ows5.nearest_faces(p)[2][0] == pytest.approx(0.3)
     # a sliver (an angle of 1e-5 rad): its barycentric coordinates are rounding, so points on it
     # go to closest_many, and every answer is closest_many's
     v = np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [0.0, 0.05, 0.0], [0.1, 0.0, 0.0], [0.1, 1e-6, 0.0]])
