@@ -390,21 +390,29 @@ class ObjectWrenchSpace:
         """Every (point, face) pair whose face centroid lies within ``reach`` (scalar or per point) of
         the point: ``(owner, candidate, feet, distances)``; ``owner`` indexes ``points``, ``candidate``
         the ids of :meth:`face_index`, ``feet`` the nearest points of those faces."""
-        tree, ids, _ = self.face_index()
+        _, ids, _ = self.face_index()
         P = np.asarray(points, dtype=float)
-        cands = tree.query_ball_point(P, reach)
-        owner = np.concatenate([np.full(len(c), i, dtype=np.int64) for i, c in enumerate(cands)])
-        cand = np.concatenate([np.asarray(c, dtype=np.int64) for c in cands])
-        if self._cache["index_split"] and cand.size:  # pieces of one face: one pair per (point, face)
-            key = owner * len(self.face_vertices) + ids[cand]
-            _, first = np.unique(key, return_index=True)  # sorted by point, then face
-            owner, cand = owner[first], cand[first]
+        owner, cand = self._candidates(P, reach)
         tri = self.vertices[self.face_vertices[ids[cand]]]
         if self.dim == 3:
             feet = closest_on_triangles(P[owner], tri)
         else:
             feet = closest_on_segments(P[owner], tri[:, 0], tri[:, 1])
         return owner, cand, feet, np.linalg.norm(feet - P[owner], axis=1)
+
+    def _candidates(self, P: np.ndarray, reach) -> tuple[np.ndarray, np.ndarray]:
+        """The (point, face) pairs of :meth:`near_faces`, point by point: ``(owner, candidate)``,
+        ``owner`` indexing ``P``, ``candidate`` the ids of :meth:`face_index` (one per face)."""
+        tree, ids, _ = self.face_index()
+        cands = tree.query_ball_point(P, reach)
+        lens = np.fromiter((len(c) for c in cands), dtype=np.int64, count=len(P))
+        owner = np.repeat(np.arange(len(P), dtype=np.int64), lens)
+        cand = np.concatenate([np.asarray(c, dtype=np.int64) for c in cands]) if len(P) else owner
+        if self._cache["index_split"] and cand.size:  # pieces of one face: one pair per (point, face)
+            key = owner * len(self.face_vertices) + ids[cand]
+            _, first = np.unique(key, return_index=True)  # sorted by point, then face
+            owner, cand = owner[first], cand[first]
+        return owner, cand
 
     def closest_many(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Nearest surface points to each row of ``points`` (n, dim): (faces, feet, distances).
@@ -441,23 +449,15 @@ class ObjectWrenchSpace:
         P = np.asarray(points, dtype=float)
         if self.dim != 3 or not len(P):
             return self.closest_many(P)
-        tree, ids, radius = self.face_index()
+        _, ids, radius = self.face_index()
         reach = 2.0 * tol.surface * self.size  # faces beyond radius + reach are farther than reach
-        cands = tree.query_ball_point(P, radius + reach)
-        lens = np.fromiter((len(c) for c in cands), dtype=np.int64, count=len(P))
-        if not lens.all():  # no face within reach: those points are not decided here
-            if not lens.any():
-                return self.closest_many(P)
-            faces, feet, dist = np.empty(len(P), dtype=np.int64), np.empty_like(P), np.empty(len(P))
-            for part, fn in ((lens > 0, self.nearest_faces), (lens == 0, self.closest_many)):
-                faces[part], feet[part], dist[part] = fn(P[part])
-            return faces, feet, dist
-        owner = np.repeat(np.arange(len(P)), lens)
-        face = ids[np.concatenate([np.asarray(c, dtype=np.int64) for c in cands])]
-        if self._cache["index_split"]:  # pieces of one face: one pair per (point, face)
-            _, first = np.unique(owner * len(self.face_vertices) + face, return_index=True)
-            owner, face = owner[first], face[first]
-            lens = np.bincount(owner, minlength=len(P))
+        owner, cand = self._candidates(P, radius + reach)
+        if not cand.size:
+            return self.closest_many(P)
+        face = ids[cand]
+        n = len(P)
+        lens = np.bincount(owner, minlength=n)
+        has = lens > 0  # a point with no face within reach is not decided here
         tri = self.vertices[self.face_vertices[face]]
         a = tri[:, 0]
         e = tri[:, 1:] - a[:, None]  # (k, 2, 3) edges ab, ac
@@ -480,14 +480,16 @@ class ObjectWrenchSpace:
         sliver = den <= _SLIVER * g[:, 0, 0] * g[:, 1, 1]
         inside = (out == 0.0) & ~sliver
         bound = np.where(inside | sliver, np.abs(s), np.hypot(s, out))
-        starts = np.cumsum(lens) - lens  # the pairs of a point are consecutive
+        starts = (np.cumsum(lens) - lens)[has]  # the pairs of a point are consecutive
         key = np.where(inside, bound, np.inf)
-        near = np.minimum.reduceat(key, starts)
+        near, others = np.full(n, np.inf), np.full(n, np.inf)
+        count, k = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+        near[has] = np.minimum.reduceat(key, starts)
         best = inside & (key == near[owner])
-        count = np.add.reduceat(best, starts)
-        others = np.minimum.reduceat(np.where(best, np.inf, bound), starts)
+        count[has] = np.add.reduceat(best, starts)
+        others[has] = np.minimum.reduceat(np.where(best, np.inf, bound), starts)
         ok = (count == 1) & (near + tol.incident * self.size < np.minimum(others, reach))
-        k = np.maximum.reduceat(np.where(best, np.arange(len(face)), 0), starts)  # its best pair where ok
+        k[has] = np.maximum.reduceat(np.where(best, np.arange(len(face)), 0), starts)  # its best pair where ok
         faces, dist = face[k], np.abs(s[k])
         feet = P - s[k, None] * normal[k]
         if not ok.all():
