@@ -31,6 +31,9 @@ def test_tree_partitions_the_points_and_boxes_hold_them():
         got = t.points(pick)
         want = np.concatenate([t.order[t.starts[i] : t.starts[i + 1]] for i in np.sort(pick)])
         assert np.array_equal(got, want)
+        mixed = rng.permutation(pick)  # in the order given
+        want = np.concatenate([t.order[t.starts[i] : t.starts[i + 1]] for i in mixed])
+        assert np.array_equal(t.points_ordered(mixed), want)
 
 
 def test_map_with_box_certification_equals_the_plain_map_both_branches():
@@ -92,10 +95,21 @@ def test_facet_scan_raises_to_the_best_value_of_the_leaves_of_highest_box_bound(
             top = leaves[np.argsort(-tb_all[leaves], kind="stable")[:8]]
             pts = tree.points(top)
             assert got["k"] in set(pts.tolist())
-            assert got["v"] == (t @ DT[:, pts]).max()
+            want = (t @ DT[:, pts]).max()
+            assert abs(got["v"] - want) <= 1e-14 * abs(want)  # (a product's rounding apart)
             assert abs(got["v"] - t @ DT[:, got["k"]]) <= 1e-14 * abs(got["v"])
             best = vals_all[tree.points(leaves)].max()
             assert got["v"] <= best + 1e-14 * abs(best)  # (rounding of another product apart)
+
+
+def _force_closure(mesh, ows, rng, fingers, mu, edges=8, tries=400):
+    """Seeded force-closure grasps on ``mesh`` (``fingers(i)`` contacts at try i): (model, y0)."""
+    for i in range(tries):
+        model = prepare(ows, random_contacts(mesh, rng, fingers(i), mu=mu), edges, None)
+        s = GaugeSolver(model)
+        margin, y0 = s.center() if s.full_rank else (0.0, None)
+        if margin > 1e-9 * model.scale:
+            yield model, y0
 
 
 def test_per_point_phase_in_blocks_gives_the_same_gauge_and_spot(monkeypatch):
@@ -117,13 +131,7 @@ def test_per_point_phase_in_blocks_gives_the_same_gauge_and_spot(monkeypatch):
     ows = g.ObjectWrenchSpace.from_mesh(mesh)
     DT, tree = disturbances_t(ows), wrench_tree(ows)
     seen = 0
-    for _ in range(400):
-        cs = random_contacts(mesh, rng, 3, mu=(0.5, 0.9))
-        model = prepare(ows, cs, 8, None)
-        s = GaugeSolver(model)
-        if not (s.full_rank and s.center()[0] > 1e-9 * model.scale):
-            continue
-        y0 = s.center()[1]
+    for model, y0 in _force_closure(mesh, ows, rng, lambda i: 3, mu=(0.5, 0.9)):
         one = pos.max_gauge(GaugeSolver(model), DT, y0, tree)
         monkeypatch.setattr(pos, "_BLOCK", 37)
         blocks = pos.max_gauge(GaugeSolver(model), DT, y0, tree)
@@ -165,3 +173,82 @@ def test_float32_leaf_bounds_never_fall_below_float64_and_stay_tight():
         big = np.hstack([Q, np.abs(Q)]) * 1e20  # beyond float32's safe range: the float64 route, bit for bit
         _, top = positive._box_bounds(big, tree, None, first=False)
         assert np.array_equal(top, (big @ X).max(axis=0))
+
+
+def test_owners_are_the_policies_of_the_least_leaf_bounds():
+    # each leaf's owner: the policy whose bound on it is the least, the earlier on ties (y0: -1),
+    # over rounds that bound all leaves or some of them
+    import graspsim.measure.positive as pos
+
+    rng = np.random.default_rng(3)
+    L = 200
+    rounds = [(-1, None, rng.uniform(1, 2, L))]
+    for P in range(12):
+        leaves = None if P % 3 == 0 else np.sort(rng.choice(L, size=int(rng.integers(1, L)), replace=False))
+        n = L if leaves is None else leaves.size
+        new = np.round(rng.uniform(0.5, 2.5, n), 1)  # ties
+        rounds.append((P, leaves, new))
+    owner = pos._owners(rounds)
+    best = rounds[0][2].copy()
+    want = np.full(L, -1)
+    for P, leaves, new in rounds[1:]:
+        for j, leaf in enumerate(range(L) if leaves is None else leaves):
+            if new[j] < best[leaf]:
+                best[leaf], want[leaf] = new[j], P
+    assert np.array_equal(owner, want)
+    assert (want >= 0).any() and (want == -1).any()
+
+
+def test_lazy_per_point_phase_bounds_each_point_by_its_leaf_owner_and_gives_the_largest_gauge(monkeypatch):
+    # a leaf phase that stops early with many points left: each point starts from the bracket of
+    # the policy that bounds its leaf best (one product per policy, float32 with its rounding bound),
+    # the other leaf policies reach only the highest open points; the result must be the brute-force
+    # largest gauge, with or without the lazy route, and each point's first bound at least its
+    # owner's float64 bracket and within a few float32 units of it
+    import graspsim.measure.positive as pos
+
+    rng = np.random.default_rng(8)
+    mesh = trimesh.creation.torus(0.06, 0.025, major_sections=60, minor_sections=30)
+    ows = g.ObjectWrenchSpace.from_mesh(mesh)
+    DT, tree = disturbances_t(ows), wrench_tree(ows)
+    seen = {"lazy": 0, "refined": 0}
+    real_owner_bounds, real_refine = pos._owner_bounds, pos._refine
+
+    def owner_bounds(live, owner, tree_, policies, Q0, Da, alive, raise_low):
+        upper = real_owner_bounds(live, owner, tree_, policies, Q0, Da, alive, raise_low)
+        n = int(np.diff(tree_.starts)[live].sum())
+        own = owner[tree_.leaf_of[alive[:n]]]
+        assert np.array_equal(np.sort(alive[:n]), np.sort(tree_.points(live)))
+        scale = np.abs(Da).max(axis=0)
+        for o in np.unique(own):
+            cols = np.flatnonzero(own == o)
+            W = Q0 if o < 0 else policies[o].tQ
+            want = (Q0 @ Da[:, cols]).max(axis=0) if o < 0 else policies[o].bracket(Da[:, cols])[1]
+            # float32 products raised by their rounding bound: never below the float64 bracket,
+            # and within a few float32 units of it
+            slack = np.abs(W).sum(axis=1).max() * scale[cols]
+            assert np.all(upper[cols] >= want)
+            assert np.all(upper[cols] - want <= 2e-5 * slack)
+        seen["lazy"] += 1
+        return upper
+
+    def refine(X, R0, P):
+        seen["refined"] += 1
+        return real_refine(X, R0, P)
+
+    checked = 0
+    for model, y0 in _force_closure(mesh, ows, rng, lambda i: 5 + i % 2, mu=(0.4, 0.9)):
+        plain = pos.max_gauge(GaugeSolver(model), DT, y0, tree)
+        monkeypatch.setattr(pos, "_owner_bounds", owner_bounds)
+        monkeypatch.setattr(pos, "_refine", refine)
+        monkeypatch.setattr(pos, "_POINT_PHASE", 300)  # the leaf phase ends early, with more points left
+        monkeypatch.setattr(pos, "_LEAF_PATIENCE", 1)
+        lazy = pos.max_gauge(GaugeSolver(model), DT, y0, tree)
+        monkeypatch.undo()
+        brute = corner_gauges(GaugeSolver(model), DT, True).max()
+        assert abs(plain[0] - brute) <= 1e-9 * brute
+        assert abs(lazy[0] - brute) <= 1e-9 * brute
+        checked += 1
+        if checked == 5:
+            break
+    assert checked == 5 and seen["lazy"] >= 3 and seen["refined"] >= 3

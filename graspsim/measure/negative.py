@@ -261,7 +261,7 @@ def _priced(pi: np.ndarray, DT: np.ndarray, in_set: np.ndarray, tree: WrenchTree
         if live.size > _TOP_LEAVES:
             # the leaves of highest bound first: their violated points, if any, enter this round
             idx = tree.points(live[np.argpartition(-ub[live], _TOP_LEAVES - 1)[:_TOP_LEAVES]])
-            new = _most_violated(1.0 - pi @ DT[:, idx], in_set[idx])
+            new = _most_violated(1.0 - pi @ np.take(DT, idx, axis=1), in_set[idx])
             if new.size:
                 return idx[new]
         if 4 * live.size > ub.size:  # most leaves are candidates: one product over all points is cheaper
@@ -269,7 +269,7 @@ def _priced(pi: np.ndarray, DT: np.ndarray, in_set: np.ndarray, tree: WrenchTree
             rc = 1.0 - pi @ DT
         else:
             idx = tree.points(live)
-            rc = 1.0 - pi @ DT[:, idx]
+            rc = 1.0 - pi @ np.take(DT, idx, axis=1)
     new = _most_violated(rc, in_set if idx is None else in_set[idx])
     return new if idx is None else idx[new]
 

@@ -25,6 +25,7 @@ from graspsim.measure.tree import WrenchTree
 _LEAF_ROUNDS = 30  # most exact LPs spent at the leaf level
 _LEAF_PATIENCE = 3  # leaf rounds in a row that may fail to shrink the candidates by 10 %
 _POINT_PHASE = 3000  # go to per-point bounds once this few points are undecided
+_REFINE = 32  # open points refined by the leaf phase's policies at a time
 _BLOCK = 16384  # columns per block of the bounding products (see _first_and_rest)
 
 
@@ -179,10 +180,12 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
         policies.append(pol)
         return pol
 
+    lazy = False
     if tree is None:
         alive = np.arange(K)
     else:
         leaf_ub = _box_bounds(np.hstack([Q0, np.abs(Q0)]), tree, None, first=False)[1]
+        rounds = [(-1, None, leaf_ub.copy())]  # each policy's leaf bounds (see _owners)
         sizes = np.diff(tree.starts)
         best, stale = np.inf, 0
         for _ in range(_LEAF_ROUNDS):
@@ -197,7 +200,7 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
                 break
             leaf = int(live[np.argmax(leaf_ub[live])])
             pts = tree.points(np.array([leaf]))
-            ub = _point_upper(DT[:, pts], Q0, stack["t"][: len(policies)], stack["Q"][: len(policies)])
+            ub = _point_upper(np.take(DT, pts, axis=1), Q0, stack["t"][: len(policies)], stack["Q"][: len(policies)])
             ub[done[pts]] = -np.inf
             if not np.isfinite(ub).any():
                 leaf_ub[leaf] = state["low"]
@@ -207,27 +210,44 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
                 # only live leaves matter: a dead leaf's points are bounded below the best
                 # lower bound, which only rises, so they can neither raise it nor come back
                 live = np.flatnonzero(leaf_ub > state["low"] * (1.0 + tol.prune))
+                P = len(policies) - 1
                 if 4 * live.size > leaf_ub.size:
                     tb, ub_new = pol.leaf_bounds(tree)
                     _raise_by_facet(pol.t, tb[live], live, tree, DT, raise_low)
+                    rounds.append((P, None, ub_new))
                     leaf_ub = np.minimum(leaf_ub, ub_new)
                 elif live.size:
                     tb, ub_new = pol.leaf_bounds(tree, live)
                     _raise_by_facet(pol.t, tb, live, tree, DT, raise_low)
+                    rounds.append((P, live, ub_new))
                     leaf_ub[live] = np.minimum(leaf_ub[live], ub_new)
         live = np.flatnonzero(leaf_ub > state["low"] * (1.0 + tol.prune))
-        alive = tree.points(live)
+        # the leaf phase stopped early (its bounds no longer shrank the candidates enough): too many
+        # points to bound each by y0 and by several policies at once
+        lazy = int(sizes[live].sum()) > _POINT_PHASE and len(policies) > 0
+        if lazy:  # each live leaf's points bounded by the policy that bounds the leaf best
+            owner = _owners(rounds)
+            live = live[np.argsort(owner[live], kind="stable")]
+        alive = tree.points_ordered(live) if lazy else tree.points(live)
         if state["k"] >= 0 and not leaf_ub[tree.leaf_of[state["k"]]] > state["low"] * (1.0 + tol.prune):
             alive = np.append(alive, state["k"])
-
-    Da = DT[:, alive]
-    upper = _rows_max(Q0, Da)
+    Da = np.take(DT, alive, axis=1)  # C-ordered (``DT[:, alive]`` is F-ordered, 3x slower to gather)
     exact = done[alive]  # exact: an LP was solved there, or a basis certifies it (below)
-    first = policies[-8:][::-1]  # the leaf phase's last policies, the newest (highest point) first
+    if lazy:
+        upper = _owner_bounds(live, owner, tree, policies, Q0, Da, alive, raise_low)
+        # only the highest open points meet the other leaf policies, a batch at a time, as candidates
+        # for the next LP (the per-point phase's own policies reach every point)
+        first, n_leaf = [], len(policies)
+        W_ref = np.vstack([Q0, stack["t"][:n_leaf], stack["Q"][:n_leaf].reshape(-1, DT.shape[0])])
+    else:  # few points: every one bounded by y0 and by the leaf phase's last policies
+        upper = _rows_max(Q0, Da)
+        first = policies[-8:][::-1]  # the newest (highest point) first
+    refined = np.zeros(alive.size, dtype=bool) if lazy else None
     while True:
         keep = (upper > state["low"] * (1.0 + tol.prune)) | (alive == state["k"])
         if 10 * int(keep.sum()) < 9 * keep.size:  # compact once a tenth is out (a copy of Da)
-            alive, upper, exact, Da = alive[keep], upper[keep], exact[keep], Da[:, keep]
+            alive, upper, exact, Da = alive[keep], upper[keep], exact[keep], np.compress(keep, Da, axis=1)
+            refined = refined[keep] if lazy else None
             keep = keep[keep]
         if first:
             _apply(first.pop(0), Da, upper, exact, alive, raise_low)
@@ -235,7 +255,19 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
         open_ = keep & ~exact
         if not open_.any():
             break
-        i = int(np.flatnonzero(open_)[np.argmax(upper[open_])])
+        cand = np.flatnonzero(open_)
+        i = int(cand[np.argmax(upper[cand])])
+        if lazy and not refined[i]:
+            c = cand[~refined[cand]]
+            if c.size > 2 * _REFINE:
+                c = c[np.argpartition(-upper[c], _REFINE - 1)[:_REFINE]]
+            ub, ex, lo = _refine(W_ref @ np.take(Da, c, axis=1), len(Q0), n_leaf)
+            upper[c] = np.minimum(upper[c], ub)
+            exact[c] |= ex
+            refined[c] = True
+            j = int(np.argmax(lo))
+            raise_low(lo[j], alive[c[j]])
+            continue
         pol = solve_at(int(alive[i]))
         exact[i] = True
         if pol is not None:
@@ -257,7 +289,7 @@ def _raise_by_facet(t: np.ndarray, tb: np.ndarray, leaves: np.ndarray, tree: Wre
     n = min(first, leaves.size)
     top = np.argpartition(-tb, n - 1)[:n] if n < leaves.size else np.arange(leaves.size)
     pts = tree.points(leaves[top])
-    lo = t @ DT[:, pts]
+    lo = t @ np.take(DT, pts, axis=1)
     j = int(np.argmax(lo))
     raise_low(float(lo[j]), int(pts[j]))
 
@@ -271,6 +303,79 @@ def _point_upper(DT: np.ndarray, Q0: np.ndarray, t: np.ndarray, Q: np.ndarray) -
         viol = (Q.reshape(-1, DT.shape[0]) @ DT).reshape(len(t), Q.shape[1], -1).max(axis=1)
         ub = np.minimum(ub, (lo + np.maximum(viol, 0.0)).min(axis=0))
     return ub
+
+
+def _owners(rounds) -> np.ndarray:
+    """For each leaf, the policy whose leaf bound is the least (-1: y0), from the leaf phase's rounds
+    ``(policy, leaves or None for all, their bounds)``, y0's first."""
+    _, _, ub = rounds[0]
+    ub = ub.copy()
+    owner = np.full(ub.size, -1, dtype=np.int64)
+    for P, leaves, new in rounds[1:]:
+        if leaves is None:
+            better = new < ub
+            owner[better] = P
+            np.minimum(ub, new, out=ub)
+        else:
+            better = new < ub[leaves]
+            owner[leaves[better]] = P
+            ub[leaves] = np.minimum(ub[leaves], new)
+    return owner
+
+
+def _owner_bounds(live, owner, tree, policies, Q0, Da, alive, raise_low) -> np.ndarray:
+    """Upper bounds on the points of the ``live`` leaves (sorted by ``owner``, the policy that bounds
+    each leaf best, -1 for y0; their points first in ``alive``, then possibly one more): each by its
+    leaf's owner, one product an owner.
+
+    In float32 where the rows and the points are at most :data:`_F32_MAX` (2x faster), each bound
+    raised by twice its rounding bound ``_F32_REL max_r |w_r|_1 max_j |d_j| + _F32_ABS`` (a facet
+    value and a residual, each a 6-term dot): never below the float64 bracket. No point is
+    certified here (:func:`_refine` does that in float64 before any LP); the best lower bound is
+    raised by the float64 facet value of the point float32 ranks highest."""
+    upper = np.empty(alive.size)
+    ends = np.cumsum(np.diff(tree.starts)[live])
+    cut = np.flatnonzero(np.diff(owner[live]))  # the last leaf of each owner but the last
+    bounds = np.concatenate([[0], ends[cut], ends[-1:]]).astype(np.int64)
+    heads = owner[live[np.concatenate([[0], cut + 1])]] if live.size else []
+    if alive.size > bounds[-1]:  # the best point so far, outside every live leaf
+        upper[-1] = _rows_max(Q0, Da[:, -1:])[0]
+    rows = [Q0 if o < 0 else policies[o].tQ for o in heads]
+    mag = np.abs(Da).max(axis=0)  # max_j |d_j| a point
+    f32 = bool(mag.max(initial=0.0) <= _F32_MAX) and all(_in_f32_range(W) for W in rows)
+    if f32:
+        D32 = Da.astype(np.float32)
+    for g, (o, W) in enumerate(zip(heads, rows)):
+        a, b = int(bounds[g]), int(bounds[g + 1])
+        if not f32:
+            if o < 0:
+                upper[a:b] = _rows_max(Q0, Da[:, a:b])
+                continue
+            lo, upper[a:b] = policies[o].bracket(Da[:, a:b])
+            j = int(np.argmax(lo))
+            raise_low(lo[j], alive[a + j])
+            continue
+        err = (2.0 * _F32_REL * float(np.abs(W).sum(axis=1).max())) * mag[a:b] + 2.0 * _F32_ABS
+        if o < 0:
+            upper[a:b] = _rows_max(W.astype(np.float32), D32[:, a:b]).astype(np.float64) + err
+            continue
+        head, rest = _head_and_rest(W.astype(np.float32), D32[:, a:b])
+        j = a + int(np.argmax(head))
+        raise_low(float(W[0] @ Da[:, j]), alive[j])
+        upper[a:b] = (head + np.maximum(rest, 0.0)).astype(np.float64) + err
+    return upper
+
+
+def _refine(X: np.ndarray, R0: int, P: int):
+    """From ``X = W @ D`` for a few points (``W``: y0's ``R0`` rows, then ``P`` facets, then the
+    policies' rows, ``P`` equal blocks): (the best upper bound from y0 and every policy, whether
+    some policy certifies the point, the best lower bound)."""
+    ub = X[:R0].max(axis=0)
+    lo = X[R0 : R0 + P]
+    viol = np.maximum(X[R0 + P :].reshape(P, -1, X.shape[1]).max(axis=1), 0.0)
+    hi = lo + viol
+    ex = (viol <= tol.certify * np.maximum(np.abs(lo), 1e-300)).any(axis=0)
+    return np.minimum(ub, hi.min(axis=0)), ex, lo.max(axis=0)
 
 
 def _apply(pol: _Policy, Da, upper, exact, alive, raise_low) -> None:

@@ -112,7 +112,7 @@ def corner_gauges(solver: GaugeSolver, DT: np.ndarray, fc: bool = True, tree: Wr
         if not isinstance(sol, Solved):
             gamma[k] = np.inf
             if sol is not None and todo.size:
-                out = ((sol @ solver.AGp) @ DT[:, todo]) > slack
+                out = ((sol @ solver.AGp) @ np.take(DT, todo, axis=1)) > slack
                 gamma[todo[out]] = np.inf
                 todo = todo[~out]
             continue
@@ -125,7 +125,7 @@ def corner_gauges(solver: GaugeSolver, DT: np.ndarray, fc: bool = True, tree: Wr
         if cert is None or todo.size == 0:
             continue
         H, T = cert
-        Dt = DT[:, todo]
+        Dt = np.take(DT, todo, axis=1)
         ok = (H @ Dt).max(axis=0) <= slack
         gamma[todo[ok]] = T[m] @ Dt[:, ok]
         if rows is not None:
@@ -191,7 +191,7 @@ def _corner_gauges_tree(solver: GaugeSolver, DT: np.ndarray, fc: bool, tree: Wre
             pts = pts[~decided[pts]]
             cp = tree.points(cross)
             cp = cp[~decided[cp]]
-            cp = cp[(a @ DT[:, cp]) > slack]
+            cp = cp[(a @ np.take(DT, cp, axis=1)) > slack]
             settle(np.concatenate([pts, cp]), np.inf)
             continue
         cert = solver.certifier(sol)
@@ -213,11 +213,11 @@ def _corner_gauges_tree(solver: GaugeSolver, DT: np.ndarray, fc: bool, tree: Wre
         pts = pts[~decided[pts]]
         cp = tree.points(cross)
         cp = cp[~decided[cp]]
-        Dc = DT[:, cp]
+        Dc = np.take(DT, cp, axis=1)
         ok = (H @ Dc).max(axis=0) <= slack
         pts = np.concatenate([pts, cp[ok]])
         if pts.size:
-            settle(pts, T[m] @ DT[:, pts], rows)
+            settle(pts, T[m] @ np.take(DT, pts, axis=1), rows)
         recent.append(int(pts.size))
         if (found and len(recent) >= BATCH_WINDOW and K > int(decided.sum())
                 and sum(recent[-BATCH_WINDOW:]) < BATCH_BELOW * BATCH_WINDOW):
@@ -263,7 +263,7 @@ def _batch_rest(solver: GaugeSolver, DT: np.ndarray, gamma: np.ndarray, decided:
     todo = np.flatnonzero(~decided)
     F = np.array([t for t, _ in found])[valid]
     step = max(1, BLOCK // len(valid))
-    st = np.concatenate([valid[np.argmax(F @ DT[:, todo[a:a + step]], axis=0)] for a in range(0, todo.size, step)])
+    st = np.concatenate([valid[np.argmax(F @ np.take(DT, todo[a:a + step], axis=1), axis=0)] for a in range(0, todo.size, step)])
     for a in range(0, todo.size, BATCH_BLOCK):
         part, sp = todo[a:a + BATCH_BLOCK], st[a:a + BATCH_BLOCK]
         h = -(DT[:, part].T @ solver.AGp.T)

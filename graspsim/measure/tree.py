@@ -146,7 +146,11 @@ class WrenchTree:
         if leaves.size == 1:  # one leaf: a slice
             i = int(leaves.reshape(-1)[0])
             return self.order[self.starts[i] : self.starts[i + 1]]
-        leaves = np.sort(leaves)
+        return self.points_ordered(np.sort(leaves))
+
+    def points_ordered(self, leaves: np.ndarray) -> np.ndarray:
+        """Indices of the points in the given leaves, leaf by leaf in the order the leaves are given."""
+        leaves = np.asarray(leaves, dtype=np.int64)
         lens = self.starts[leaves + 1] - self.starts[leaves]
         total = int(lens.sum())
         if total == 0:
