@@ -24,7 +24,7 @@ from graspsim.measure.tree import WrenchTree
 
 _LEAF_ROUNDS = 30  # most exact LPs spent at the leaf level
 _LEAF_PATIENCE = 3  # leaf rounds in a row that may fail to shrink the candidates by 10 %
-_POINT_PHASE = 3000  # go to per-point bounds once this few points are undecided
+_POINT_PHASE = 3000  # go to per-point bounds once this few points are undecided (more: lazily)
 _REFINE = 32  # open points refined by the leaf phase's policies at a time
 _BLOCK = 16384  # columns per block of the bounding products (see _first_and_rest)
 
@@ -52,7 +52,8 @@ class _Policy:
 
 
 #: float32 leaf bounds: relative to ``sum_j |w_j| (|c_j| + h_j)``, rounding both factors to float32
-#: and a 12-term dot costs at most 14 units of float32 roundoff (first order); 32 leave room. With
+#: and a 12-term dot costs at most 14 units of float32 roundoff (first order); 32 leave room (the
+#: lazy per-point phase's first bounds, 6-term dots, take twice it: a facet plus a residual). With
 #: every factor at most ``_F32_MAX`` (no overflow), what underflows (a factor or a product below
 #: float32's normal range) costs at most ``2**-150 _F32_MAX`` a term: ``_F32_ABS`` covers 24 of them
 _F32_REL = 2.0**-19
