@@ -87,14 +87,14 @@ def _box_bounds(W: np.ndarray, tree: WrenchTree, leaves: np.ndarray | None, firs
     if b32 is not None and _in_f32_range(W):
         X, mag = b32
         if leaves is not None:
-            X, mag = X[:, leaves], mag[leaves]
+            X, mag = np.take(X, leaves, axis=1), mag[leaves]  # (C-ordered: a faster gather and product)
         W32 = W.astype(np.float32)
         err = (_F32_REL * float(np.abs(W).sum(axis=1).max() / 2.0)) * mag + _F32_ABS
         if first:
             head, rest = _head_and_rest(W32, X)
             return head.astype(np.float64) + err, rest.astype(np.float64) + err
         return None, _rows_max(W32, X).astype(np.float64) + err
-    X = _boxes(tree) if leaves is None else _boxes(tree)[:, leaves]
+    X = _boxes(tree) if leaves is None else np.take(_boxes(tree), leaves, axis=1)
     return _head_and_rest(W, X) if first else (None, _rows_max(W, X))
 
 
