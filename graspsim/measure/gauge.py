@@ -333,13 +333,13 @@ class GaugeSolver:
         residuals ``H d`` (feasible where all ``<= 0``); None where the basis is singular."""
         R, m = self.C.shape
         M = self._M  # rows of the LP
+        if sol.inverse is not None:  # the basis inverse of the dual simplex: z(d) = inv @ (-A G+ d)[active]
+            T = -(sol.inverse @ self.AGp[sol.active])
+            return M @ T + self.AGp, T
         act = np.flatnonzero(sol.rows)
         fixed = np.flatnonzero(sol.cols)
         if len(act) + len(fixed) != m + 1:
             return None
-        if sol.inverse is not None:  # the basis inverse of the dual simplex: z(d) = inv @ (-A G+ d)[active]
-            T = -(sol.inverse @ self.AGp[sol.active])
-            return M @ T + self.AGp, T
         K = np.zeros((m + 1, m + 1))
         K[: len(act)] = M[act]
         for i, j in enumerate(fixed):

@@ -166,7 +166,8 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
             return None
         H, T = cert
         # the basis's own rows have zero residual for every d: only the others can bind
-        free = ~sol.rows if sol.rows.sum() + sol.cols.sum() == solver.m + 1 else np.ones(len(s0), dtype=bool)
+        full = sol.inverse is not None or sol.rows.sum() + sol.cols.sum() == solver.m + 1
+        free = ~sol.rows if full else np.ones(len(s0), dtype=bool)
         if sol.inverse is not None:
             start = (sol.active, sol.inverse)  # a warm start with its inverse
         else:
