@@ -244,10 +244,12 @@ def test_lazy_per_point_phase_bounds_each_point_by_its_leaf_owner_and_gives_the_
         monkeypatch.setattr(pos, "_POINT_PHASE", 300)  # the leaf phase ends early, with more points left
         monkeypatch.setattr(pos, "_LEAF_PATIENCE", 1)
         lazy = pos.max_gauge(GaugeSolver(model), DT, y0, tree)
+        monkeypatch.setattr(pos, "_F32_MAX", 0.0)  # every product in float64 (rows or points too large)
+        lazy64 = pos.max_gauge(GaugeSolver(model), DT, y0, tree)
         monkeypatch.undo()
         brute = corner_gauges(GaugeSolver(model), DT, True).max()
-        assert abs(plain[0] - brute) <= 1e-9 * brute
-        assert abs(lazy[0] - brute) <= 1e-9 * brute
+        for got in (plain, lazy, lazy64):
+            assert abs(got[0] - brute) <= 1e-9 * brute
         checked += 1
         if checked == 5:
             break
