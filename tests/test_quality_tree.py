@@ -95,8 +95,7 @@ def test_facet_scan_raises_to_the_best_value_of_the_leaves_of_highest_box_bound(
             top = leaves[np.argsort(-tb_all[leaves], kind="stable")[:8]]
             pts = tree.points(top)
             assert got["k"] in set(pts.tolist())
-            want = (t @ DT[:, pts]).max()
-            assert abs(got["v"] - want) <= 1e-14 * abs(want)  # (a product's rounding apart)
+            assert got["v"] == (t @ np.take(DT, pts, axis=1)).max()  # (the same product, C-ordered)
             assert abs(got["v"] - t @ DT[:, got["k"]]) <= 1e-14 * abs(got["v"])
             best = vals_all[tree.points(leaves)].max()
             assert got["v"] <= best + 1e-14 * abs(best)  # (rounding of another product apart)
