@@ -298,7 +298,9 @@ def _raise_by_facet(t: np.ndarray, tb: np.ndarray, leaves: np.ndarray, tree: Wre
 
 def _point_upper(DT: np.ndarray, Q0: np.ndarray, t: np.ndarray, Q: np.ndarray) -> np.ndarray:
     """The best upper bound from y0 and every policy (facets ``t`` (P, dw), rows ``Q`` (P, R, dw)),
-    for a few columns of ``DT`` at once."""
+    for a few columns of ``DT`` at once: :func:`_refine`'s first value, by separate products (the
+    leaf phase's stack grows every round; stacking it each time for one product measured 1-2 %
+    slower)."""
     ub = (Q0 @ DT).max(axis=0)
     if len(t):
         lo = t @ DT  # (P, n)
