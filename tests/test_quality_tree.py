@@ -253,3 +253,59 @@ def test_lazy_per_point_phase_bounds_each_point_by_its_leaf_owner_and_gives_the_
         if checked == 5:
             break
     assert checked == 5 and seen["lazy"] >= 3 and seen["refined"] >= 3
+
+
+def test_leaf_phase_solves_no_lp_at_a_leaf_whose_points_cannot_beat_the_best(monkeypatch):
+    # the leaf phase bounds the points of the leaf of highest box bound (by y0 and every policy) and
+    # solves an LP at the best of them only where that bound beats the best lower bound; a leaf whose
+    # points cannot is done without one. So each leaf-phase LP's point had a bound above every gamma
+    # solved before it; the result is still the brute-force largest gauge
+    import graspsim.measure.positive as pos
+    from graspsim.measure.tolerances import tol
+
+    rng = np.random.default_rng(3)
+    mesh = trimesh.creation.icosphere(subdivisions=3, radius=0.05)  # round: every direction nearly as weak
+    ows = g.ObjectWrenchSpace.from_mesh(mesh)
+    DT, tree = disturbances_t(ows), wrench_tree(ows)
+    assert tree is not None
+    log = []
+    real_upper = pos._point_upper
+
+    def point_upper(D, Q0, t, Q):
+        ub = real_upper(D, Q0, t, Q)
+        log.append(("bounds", D, ub.copy()))
+        return ub
+
+    monkeypatch.setattr(pos, "_point_upper", point_upper)
+    monkeypatch.setattr(pos, "_POINT_PHASE", 200)  # a longer leaf phase on this small object
+    checked = leaf_lps = 0
+    for model, y0 in _force_closure(mesh, ows, rng, lambda i: 4, mu=(0.4, 0.9)):
+        solver = GaugeSolver(model)
+        real_solve = solver.solve
+
+        def solve(d, strict=True, start=None, real_solve=real_solve):
+            out = real_solve(d, strict, start)
+            log.append(("lp", d.copy(), out.gamma))
+            return out
+
+        solver.solve = solve
+        log.clear()
+        gamma, k = pos.max_gauge(solver, DT, y0, tree)
+        best = -np.inf
+        for prev, (kind, *entry) in zip([None] + log[:-1], log):
+            if kind != "lp":
+                continue
+            d, gam = entry
+            # a leaf-phase LP: right after the bounds of a leaf's points, at one of them (the first LP
+            # of the per-point phase may follow a leaf that was done without one)
+            j = np.flatnonzero((prev[1] == d[:, None]).all(axis=0)) if prev and prev[0] == "bounds" else []
+            if len(j):
+                assert prev[2][j].max() > best * (1.0 + tol.prune)
+                leaf_lps += 1
+            best = max(best, gam)
+        brute = corner_gauges(GaugeSolver(model), DT, True).max()
+        assert abs(gamma - brute) <= 1e-9 * brute
+        checked += 1
+        if checked == 6:
+            break
+    assert checked == 6 and leaf_lps >= 6
