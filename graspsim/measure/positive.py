@@ -204,13 +204,14 @@ def max_gauge(solver: GaugeSolver, DT: np.ndarray, y0: np.ndarray, tree: WrenchT
             pts = tree.points(np.array([leaf]))
             ub = _point_upper(np.take(DT, pts, axis=1), Q0, stack["t"][: len(policies)], stack["Q"][: len(policies)])
             ub[done[pts]] = -np.inf  # (an LP point's gamma is at most the best lower bound)
-            if not ub.max() > state["low"] * (1.0 + tol.prune):
+            j = int(np.argmax(ub))
+            if not ub[j] > state["low"] * (1.0 + tol.prune):
                 # the box bound was loose: no point of the leaf can beat the best, the leaf is done
                 # without an LP (an LP here only gave a policy; measured: a quarter of the leaf
                 # phase's LPs on 4-finger grasps, 0.85-0.95x their time)
                 leaf_ub[leaf] = state["low"]
                 continue
-            pol = solve_at(int(pts[np.argmax(ub)]))
+            pol = solve_at(int(pts[j]))
             if pol is not None:
                 # only live leaves matter: a dead leaf's points are bounded below the best
                 # lower bound, which only rises, so they can neither raise it nor come back
