@@ -8,7 +8,7 @@ grasp once. It is timed in the same run, beside each row, so the ratios hold on 
 machine too. Rows: M + fatal spot (force closure and not) on a 10k-face torus, a 20k-face
 sphere (the worst case: every direction nearly as weak) and the built-in lion (an organic
 10k-face shape); the first call on a mesh (box-hierarchy build); more fingers;
-``grasp_quality_many``; the literal route (one HiGHS LP per point, timed on a subset and
+``grasp_quality_many`` (in chunks of 20, and all grasps in one call); the literal route (one HiGHS LP per point, timed on a subset and
 scaled); the epsilon baselines (L1 and L-infinity) beside M with Spearman rank
 correlations; with ``--big`` the million-face meshes (each in a child process, for its
 own peak memory).
@@ -276,6 +276,12 @@ def main() -> None:
           f"{r_b / 20:6.2f}x floor   {1e3 / per:,.0f} grasps/s", flush=True)
     print(f"  {'same grasps, one grasp_quality call each':<52s} {per1:9.2f} ms   {r_1 / 20:6.2f}x floor   "
           f"{1e3 / per1:,.0f} grasps/s", flush=True)
+    # all of them in one call (a user scoring a sampler's candidates passes them all at once): the
+    # vectorised set-up is shared by more grasps
+    ms_all, r_all = fo.paired([lambda: g.grasp_quality_many(ows, mix)], reps=5)
+    per_all = ms_all / len(mix)
+    print(f"  {f'grasp_quality_many, all {len(mix)} in one call, per grasp':<52s} {per_all:9.2f} ms   "
+          f"{r_all / len(mix):6.2f}x floor   {1e3 / per_all:,.0f} grasps/s", flush=True)
 
     # other shapes
     sph = m_rows("sphere", trimesh.creation.icosphere(subdivisions=5, radius=0.05), rng, args.grasps)

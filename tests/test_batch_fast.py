@@ -213,6 +213,38 @@ def test_dual_helping_force_equals_the_primal_column_generation(big):
             a = neg.helping_force(model, DT, "w1", tree, start=st)
             b = neg._helping_dual(model, DT, tree)
             assert close(a[0], b[0], 1e-9 * model.scale)
+            if st is not None:  # the rows it hands on are the ones the dual route would build
+                for x, y in zip(st.rows, neg._dual_rows(model, DT, tree)):
+                    assert np.array_equal(x, y)
+
+
+def test_many_builds_each_grasps_lp_rows_once(monkeypatch):
+    # the interior-force rows of each grasp, and the dual route's rows of each grasp that is not
+    # force closure, are built once: the vectorised first round and the confirming single LP share them
+    built = {"center": 0, "dual": 0}
+    center_rows, dual_rows = GaugeSolver._build_center_rows, neg._dual_rows
+
+    def count_center(self):
+        built["center"] += 1
+        return center_rows(self)
+
+    def count_dual(*a):
+        built["dual"] += 1
+        return dual_rows(*a)
+
+    monkeypatch.setattr(GaugeSolver, "_build_center_rows", count_center)
+    monkeypatch.setattr(neg, "_dual_rows", count_dual)
+    mesh = trimesh.creation.icosphere(subdivisions=2, radius=0.05)
+    ows = g.ObjectWrenchSpace.from_mesh(mesh)
+    rng = np.random.default_rng(3)
+    grasps = [random_contacts(mesh, rng, 3) for _ in range(30)]
+    many = g.grasp_quality_many(ows, grasps)
+    n_fc = sum(q.force_closure for q in many)
+    assert 0 < n_fc < len(grasps)
+    assert built["center"] == len(grasps)
+    assert built["dual"] == len(grasps) - n_fc
+    for cs, q in zip(grasps, many):
+        same(q, g.grasp_quality(ows, cs))
 
 
 def same(a: g.Quality, b: g.Quality) -> None:

@@ -309,3 +309,46 @@ def test_a_basis_singular_to_rounding_is_refused():
     many = dual_simplex_many(np.stack([bad, M]), np.stack([h, h]), 3, 1.0, np.stack([start, start]), None, 200)
     assert not many.converged[0] and many.converged[1]
     assert dual_simplex(M, h, 3, 1.0, start, 1e-12, 200)[0] == "optimal"
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_many_equals_single_lps_when_they_finish_fail_and_run_out_at_different_steps(seed):
+    # LPs of one batch end after different numbers of pivots, some start singular, some are
+    # infeasible, some run out of pivots: each converged one has the single LP's optimum, each
+    # infeasible one is infeasible alone, and an LP the limit stops is never called converged
+    # (shared rows and stacked rows; the batch compacts its live LPs only where some end)
+    rng = np.random.default_rng(100 + seed)
+    n = int(rng.integers(3, 7))
+    B, R = 24, int(rng.integers(10, 40))
+    for shared in (True, False):
+        lps = [_boxed_lp(rng, R=R, n=n) for _ in range(B)]
+        M = lps[0][0].copy() if shared else np.stack([lp[0] for lp in lps])
+        h = np.stack([lp[1] for lp in lps])
+        if shared:
+            h = h[0] + rng.normal(scale=0.7, size=h.shape) * (np.arange(h.shape[1]) < R)
+        start = np.stack([lp[2] for lp in lps])
+        bad = rng.choice(B, size=4, replace=False)
+        start[bad[0], 1] = start[bad[0], 0]  # a singular start
+        if not shared:
+            for b in bad[1:3]:  # x0 <= -1 and -x0 <= -1: infeasible
+                M[b, 0], M[b, 1] = np.eye(n)[0], -np.eye(n)[0]
+                h[b, :2] = -1.0
+            M[bad[3], -1, -1] = 1.0  # t <= box in the start basis: its dual is -1 (not dual feasible),
+            h[bad[3], :R] = 1e6  # though its basic solution is feasible
+        full = dual_simplex_many(M, h, n - 1, 1.0, start, None, 500)
+        limit = int(np.median(full.pivots[full.converged]))  # about half the LPs need more
+        out = dual_simplex_many(M, h, n - 1, 1.0, start, None, limit)
+        assert not out.converged[bad[0]] and (shared or not out.converged[bad[3]])
+        for b in range(B):
+            Mb = M if shared else M[b]
+            one = dual_simplex(Mb, h[b], n - 1, 1.0, start[b], 1e-12 * max(1.0, np.abs(h[b]).max()), 500)
+            if out.converged[b]:
+                assert out.pivots[b] <= limit and (shared or b != bad[3])
+                assert one is not None and one[0] == "optimal"
+                assert abs(out.z[b, -1] - one[2][-1]) <= 1e-9 * max(1.0, abs(one[2][-1]))
+                assert (Mb @ out.z[b] - h[b]).max() <= 1e-9
+            if out.infeasible[b]:
+                assert one is not None and one[0] == "infeasible"
+        if not shared:
+            assert full.infeasible[bad[1:3]].all()
+        assert 0 < out.converged.sum() < B  # the batch mixed LPs that ended and ones that did not

@@ -141,6 +141,7 @@ class GaugeSolver:
         self._c[self.m] = 1.0
         self._active = None  # active rows of the last optimal basis (warm start)
         self._inverse = None  # inv(M[_active]) where known
+        self._rows = None  # the interior-force LP's rows (see _center_rows)
 
     # ------------------------------------------------------------ interior
     def center(self, start: np.ndarray | None = None) -> tuple[float, np.ndarray]:
@@ -177,7 +178,13 @@ class GaugeSolver:
         return float(z[m]), z[:m]
 
     def _center_rows(self):
-        """Rows, right-hand side and first basis of the numpy interior-force LP (see :meth:`_center_dual`)."""
+        """Rows, right-hand side and first basis of the numpy interior-force LP (see :meth:`_center_dual`),
+        built once (:func:`center_bases` and the confirming :meth:`center` share them; read-only)."""
+        if self._rows is None:
+            self._rows = self._build_center_rows()
+        return self._rows
+
+    def _build_center_rows(self):
         R, m = self.C.shape
         b = self.b
         scale = np.abs(self.C).max(axis=0)
@@ -189,6 +196,8 @@ class GaugeSolver:
         M[R + 1 + np.arange(m), np.arange(m)] = scale
         h = np.concatenate([b, [float(b.max())], np.full(m, _BOX)])
         start = np.concatenate([[R], R + 1 + np.arange(m)])
+        for a in (M, h, start):
+            a.setflags(write=False)
         return M, h, start, 1e-12 * max(1.0, float(np.abs(b).max()))
 
     def _crash(self) -> np.ndarray | None:

@@ -361,43 +361,64 @@ def dual_simplex_many(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, 
         return ManySolved(act, z, conv, piv, infeasible)
     if eps is None:
         eps = 1e-12 * np.maximum(1.0, np.abs(h).max(axis=1))
-    eps = np.broadcast_to(np.asarray(eps, dtype=float), (nb,))
+    E = np.empty(nb)
+    E[:] = eps
+    eps = E
     if inverse is None:
         Binv, good = inverses(M[act] if shared else np.take_along_axis(M, act[:, :, None], axis=1))
     else:
         Binv, good = np.array(inverse, dtype=float), np.ones(nb, dtype=bool)
-    live = np.flatnonzero(good)
-    A, B, H, E = act[live], Binv[live], h[live], eps[live]
-    Ml = None if shared else M[live]
+    # the unfinished LPs (their bases A, inverses B, right-hand sides H, tolerances E, rows Ml);
+    # they are compacted only in a step where some finish or fail (most steps: none)
+    if good.all():
+        live, A, B, H, Ml = np.arange(nb), act.copy(), Binv, h, M
+    else:
+        live = np.flatnonzero(good)
+        A, B, H, E = act[live], Binv[live], h[live], eps[live]
+        Ml = M if shared else M[live]
+    rows = np.arange(live.size)
     for it in range(max_pivots + 1):
         if live.size == 0:
             break
-        mu, ok, zl, r = _basic(M if shared else Ml, B, A, H, cost_row, sign)
-        q = np.argmax(r, axis=1)
-        fin = ok & (r[np.arange(live.size), q] <= E)
-        idx = live[fin]
-        z[idx], conv[idx], act[idx], piv[idx] = zl[fin], True, A[fin], it
-        go = np.flatnonzero(ok & ~fin)
-        if it == max_pivots or go.size == 0:
+        mu, ok, zl, r = _basic(Ml, B, A, H, cost_row, sign, rows)
+        q = r.argmax(axis=1)
+        fin = r[rows, q] <= E
+        fin &= ok
+        go = None  # the LPs that go on, where not all of them do
+        if fin.any():
+            idx = live[fin]
+            z[idx], conv[idx], act[idx], piv[idx] = zl[fin], True, A[fin], it
+            go = ~fin & ok
+        elif not ok.all():
+            go = ok
+        if it == max_pivots:
             break
-        A, B, H, E, q, mu, live = A[go], B[go], H[go], E[go], q[go], mu[go], live[go]
-        if not shared:
-            Ml = Ml[go]
-        w = np.einsum("bj,bji->bi", M[q] if shared else Ml[np.arange(live.size), q], B)  # entering rows
+        if go is not None:
+            go = np.flatnonzero(go)
+            if go.size == 0:
+                break
+            A, B, H, E, q, mu, live, rows = A[go], B[go], H[go], E[go], q[go], mu[go], live[go], rows[: go.size]
+            if not shared:
+                Ml = Ml[go]
+        w = np.matmul((M[q] if shared else Ml[rows, q])[:, None, :], B)[:, 0, :]  # entering rows
         pos = w > 1e-12 * np.abs(w).max(axis=1, keepdims=True)
         has = pos.any(axis=1)  # none: no solution (a Farkas ray), leave it
-        infeasible[live[~has]] = True
+        if not has.all():
+            infeasible[live[~has]] = True
+            k = np.flatnonzero(has)
+            A, B, H, E, q, w, pos, mu, live, rows = A[k], B[k], H[k], E[k], q[k], w[k], pos[k], mu[k], live[k], rows[: k.size]
+            if not shared:
+                Ml = Ml[k]
         with np.errstate(divide="ignore", invalid="ignore"):
-            out = np.argmin(np.where(pos, mu / w, np.inf), axis=1)
-        A, B, H, E, q, w, out, live = A[has], B[has], H[has], E[has], q[has], w[has], out[has], live[has]
-        if not shared:
-            Ml = Ml[has]
-        rows = np.arange(live.size)
+            ratio = mu / w
+        ratio[~pos] = np.inf  # the dual ratios of the rows that may leave (w_i > 0)
+        out = ratio.argmin(axis=1)
         A[rows, out] = q
         # row ``out`` of the basis becomes M[q]: B' = B - B[:, out] (w - e_out) / w_out
-        col = B[rows, :, out] / w[rows, out][:, None]
+        col = B[rows, :, out]
+        col /= w[rows, out][:, None]
         w[rows, out] -= 1.0
-        B -= col[:, :, None] * w[:, None, :]
+        B = B - col[:, :, None] * w[:, None, :]  # a new array: a given inverse is never written
     _confirm(M, h, cost_row, sign, act, z, conv, piv, eps)
     return ManySolved(act, z, conv, piv, infeasible)
 
@@ -420,13 +441,16 @@ def _confirm(M, h, cost_row, sign, act, z, conv, piv, eps) -> None:
     conv[idx[~ok]] = False
 
 
-def _basic(M, B, A, H, cost_row, sign):
+def _basic(M, B, A, H, cost_row, sign, rows=None):
     """For stacked bases (active rows ``A``, inverses ``B``) of LPs with rows ``M`` (shared (R, n)
     or stacked (b, R, n)) and right-hand sides ``H``: ``(duals, duals >= 0, basic solutions,
-    row residuals)``, a solution feasible where its residuals are <= eps."""
-    mu = -sign * B[:, cost_row, :]
-    z = np.einsum("bij,bj->bi", B, np.take_along_axis(H, A, axis=1))
-    r = (z @ M.T if M.ndim == 2 else np.einsum("brj,bj->br", M, z)) - H
+    row residuals)``, a solution feasible where its residuals are <= eps. ``rows``: ``arange(b)``."""
+    if rows is None:
+        rows = np.arange(len(A))
+    mu = B[:, cost_row, :] * -sign
+    z = np.matmul(B, H[rows[:, None], A][:, :, None])[:, :, 0]
+    r = z @ M.T if M.ndim == 2 else np.matmul(M, z[:, :, None])[:, :, 0]
+    r -= H
     return mu, mu.min(axis=1) >= -1e-9, z, r
 
 

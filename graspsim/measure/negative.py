@@ -10,6 +10,8 @@ points) until none is: the optimum of the full LP, exactly.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from graspsim.errors import InvalidMeshError, InvalidInputError
@@ -44,7 +46,7 @@ def initial_columns(DT: np.ndarray) -> np.ndarray:
 
 def helping_force(model: ForceModel, DT: np.ndarray, negative: str = "w1",
                   tree: WrenchTree | None = None, load: np.ndarray | None = None,
-                  start: np.ndarray | None = None) -> tuple[float, np.ndarray, np.ndarray, int]:
+                  start: "HelpingStart | None" = None) -> tuple[float, np.ndarray, np.ndarray, int]:
     """Least total helping force.
 
     DT : (dw, K) disturbance wrenches ``-z_k`` as columns. Returns ``(total, ks, rho, n_lps)``:
@@ -55,7 +57,7 @@ def helping_force(model: ForceModel, DT: np.ndarray, negative: str = "w1",
     price whole leaves at once (a leaf whose box has no reduced cost below the threshold
     holds no point that has), and it keeps the first columns, which do not depend on the grasp.
     W1 without a load, every finger a pyramid: solved through its dual in numpy
-    (:func:`_helping_dual`; ``start`` a first basis from :func:`helping_bases`), HiGHS otherwise
+    (:func:`_helping_dual`; ``start`` a :class:`HelpingStart` from :func:`helping_bases`), HiGHS otherwise
     or where that route gives up.
     """
     if negative == "w1" and load is None and not any(model.polytopes) and _conv_w1(model):
@@ -166,11 +168,18 @@ def _dual_rows(model: ForceModel, DT: np.ndarray, tree: WrenchTree | None):
     return M, h, start, 1e-12 * max(1.0, float(np.abs(W).max()))
 
 
+class HelpingStart(NamedTuple):
+    """A first basis of the dual route of one grasp (:func:`helping_bases`), with the rows it was found on."""
+
+    active: np.ndarray  #: the optimal basis of the first round
+    rows: tuple  #: ``_dual_rows(model, DT, tree)``, built once
+
+
 def helping_bases(models, DT: np.ndarray, tree: WrenchTree | None) -> list:
     """For each force model the dual route takes (W1, no load), the optimal basis of its first round
     (over the first columns), found for all models of one shape at once
-    (:func:`graspsim.measure.lp.dual_simplex_many`); None where it did not end there. Passed as
-    ``helping_force(..., start=basis)``, which confirms it from a fresh inverse."""
+    (:func:`graspsim.measure.lp.dual_simplex_many`), as a :class:`HelpingStart`; None where it did not
+    end there. Passed as ``helping_force(..., start=...)``, which confirms it from a fresh inverse."""
     out: list = [None] * len(models)
     groups: dict = {}
     for i, m in enumerate(models):
@@ -185,7 +194,7 @@ def helping_bases(models, DT: np.ndarray, tree: WrenchTree | None) -> list:
                                   np.array([r[3] for r in rows]), _PIVOTS)
         for j, i in enumerate(idx):
             if found.converged[j]:
-                out[i] = found.active[j]
+                out[i] = HelpingStart(found.active[j], rows[j])
     return out
 
 
@@ -203,7 +212,11 @@ def _helping_dual(model: ForceModel, DT: np.ndarray, tree: WrenchTree | None, st
     the grasp), a singular basis or a pivot limit returns None (the caller solves the primal
     with HiGHS). Returns ``(total, ks, rho, n_lps)`` as :func:`helping_force`."""
     dw = DT.shape[0]
-    M, hh, first, eps = _dual_rows(model, DT, tree)
+    if start is not None:
+        start, rows = start
+    else:
+        rows = _dual_rows(model, DT, tree)
+    M, hh, first, eps = rows
     P = len(hh) - 2 * dw - len(_first_columns(DT, tree))
     S = _first_columns(DT, tree)
     K = DT.shape[1]
