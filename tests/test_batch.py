@@ -96,12 +96,19 @@ def test_many_with_negligible_and_large_forces_equals_single_calls():
         elif i % 3 == 1:  # kilonewtons: scaled internally by a power of two
             cs = [c.replace(max_force=c.max_force * 3e3) for c in cs]
         grasps.append(cs)
-    with pytest.warns(errors.GraspsimWarning):
+    with pytest.warns(errors.NegligibleForceWarning) as rec:
         many = g.grasp_quality_many(ows, grasps)
+    # each warning names its grasp (grasps 0, 3, 6, 9 have the weak finger) and points at this file
+    said = [str(w.message) for w in rec if issubclass(w.category, errors.NegligibleForceWarning)]
+    assert [m.split(":")[0] for m in said] == [f"grasp {i}" for i in (0, 3, 6, 9)]
+    assert all(w.filename == __file__ for w in rec)
     with pytest.warns(errors.GraspsimWarning):
         singles = [g.grasp_quality(ows, cs) for cs in grasps]
     for a, b in zip(many, singles):
         same(a, b)
+    # under a load (the per-grasp route) too
+    with pytest.warns(errors.NegligibleForceWarning, match="^grasp 0: contact"):
+        g.grasp_quality_many(ows, grasps[:2], load=[0.0, 0.0, -0.1, 0.0, 0.0, 0.0])
 
 
 def test_mixed_contact_counts_empty_and_errors():
@@ -118,6 +125,21 @@ def test_mixed_contact_counts_empty_and_errors():
     assert len(g.grasp_quality_many(ows, [grasps[2], off], surface_tol=np.inf)) == 2
     with pytest.raises(errors.InvalidInputError, match="grasp 1: a grasp needs at least one contact"):
         g.grasp_quality_many(ows, [grasps[2], []])
+    # a normal into the object, or 40 deg off, in one grasp of several: that grasp and contact named
+    for k in range(4):
+        bad = [list(cs) for cs in grasps[1:]]
+        c = bad[k][-1]
+        bad[k][-1] = c.replace(normal=-np.asarray(c.normal))
+        with pytest.raises(errors.InwardNormalError, match=rf"^grasp {k}: contact {len(bad[k])} "):
+            g.grasp_quality_many(ows, bad)
+    tilted = [list(cs) for cs in grasps[1:]]
+    c = tilted[2][0]
+    n = np.asarray(c.normal, dtype=float)
+    t = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    tilted[2][0] = c.replace(normal=np.cos(np.radians(40)) * n + np.sin(np.radians(40)) * t / np.linalg.norm(t))
+    with pytest.warns(errors.NormalMismatchWarning, match=r"^grasp 2: contact 1 .*40\.0 deg") as rec:
+        g.grasp_quality_many(ows, tilted)
+    assert len([w for w in rec if issubclass(w.category, errors.NormalMismatchWarning)]) == 1
     with pytest.raises(errors.InvalidEdgesError, match="grasp 0"):
         g.grasp_quality_many(ows, [grasps[2]], edges=2)
     with pytest.raises(errors.DimensionMismatchError, match="grasp 0"):

@@ -74,6 +74,26 @@ def test_vectorised_force_models_equal_the_per_contact_loop():
         one = GaugeSolver(m)
         assert sv.rank == one.rank and sv.full_rank == one.full_rank
         assert np.allclose(sv.AGp, one.AGp, rtol=0, atol=1e-12) and np.allclose(sv.C, one.C, rtol=0, atol=1e-12)
+        assert np.array_equal(sv.weights, one.weights)  # the stacked row weights are the single call's
+
+
+def test_stacked_row_weights_equal_single_ones_bit_for_bit():
+    # row_weights_many sums as row_weights does: equal bits, on grasp matrices of every scale, and
+    # with a zero force or torque block (weights 1 there, as the single call leaves them)
+    from graspsim.measure.gauge import row_weights, row_weights_many
+
+    rng = np.random.default_rng(8)
+    for dim, dw in ((2, 3), (3, 6)):
+        Gs = rng.normal(size=(40, dw, 12)) * 10.0 ** rng.uniform(-9, 3, size=(40, 1, 1))
+        Gs[:20, dim:] *= 10.0 ** rng.uniform(-6, 6, size=(20, 1, 1))
+        Gs[3, dim:] = 0.0
+        Gs[4, :dim] = 0.0
+        Gs[5, :dim] = 1e-310  # t / f overflows: weights 1
+        many = row_weights_many(Gs, dim)
+        for G, w in zip(Gs, many):
+            one = row_weights(type("M", (), {"G": G, "dim": dim, "dw": dw})())
+            assert np.array_equal(w, one)
+        assert (many[[3, 4, 5]] == 1.0).all() and (many[:20, dim:] != 1.0).any()
     # 2D
     for xy in (U_SHAPE, SQUARE):
         o2 = g.ObjectWrenchSpace.from_polygon(xy)
@@ -221,19 +241,21 @@ def test_dual_helping_force_equals_the_primal_column_generation(big):
 def test_many_builds_each_grasps_lp_rows_once(monkeypatch):
     # the interior-force rows of each grasp, and the dual route's rows of each grasp that is not
     # force closure, are built once: the vectorised first round and the confirming single LP share them
+    from graspsim.measure import gauge
+
     built = {"center": 0, "dual": 0}
-    center_rows, dual_rows = GaugeSolver._build_center_rows, neg._dual_rows
+    center_rows, dual_rows = gauge.center_rows_many, neg._dual_rows_many
 
-    def count_center(self):
-        built["center"] += 1
-        return center_rows(self)
+    def count_center(C, b):
+        built["center"] += len(C)  # (stacked: one set of rows a grasp)
+        return center_rows(C, b)
 
-    def count_dual(*a):
-        built["dual"] += 1
-        return dual_rows(*a)
+    def count_dual(W, DT, tree):
+        built["dual"] += len(W)
+        return dual_rows(W, DT, tree)
 
-    monkeypatch.setattr(GaugeSolver, "_build_center_rows", count_center)
-    monkeypatch.setattr(neg, "_dual_rows", count_dual)
+    monkeypatch.setattr(gauge, "center_rows_many", count_center)
+    monkeypatch.setattr(neg, "_dual_rows_many", count_dual)
     mesh = trimesh.creation.icosphere(subdivisions=2, radius=0.05)
     ows = g.ObjectWrenchSpace.from_mesh(mesh)
     rng = np.random.default_rng(3)

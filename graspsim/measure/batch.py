@@ -18,16 +18,17 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 
 import numpy as np
 
-from graspsim.errors import ContactOffSurfaceError, GraspsimError, InvalidInputError, InvalidTypeError
+from graspsim.errors import ContactOffSurfaceError, GraspsimError, GraspsimWarning, InvalidInputError, InvalidTypeError
 from graspsim.measure import quality as _q
 from graspsim.measure.forces import force_models
 from graspsim.measure.gauge import center_bases, gauge_solvers
 from graspsim.measure.negative import NEGATIVE_SETS, helping_bases
 from graspsim.measure.ows import ObjectWrenchSpace
-from graspsim.measure.surface import check_normals, surface_limit
+from graspsim.measure.surface import check_normals, normals_near, surface_limit, user_stacklevel
 from graspsim.measure.tolerances import tol
 
 
@@ -49,7 +50,8 @@ def grasp_quality_many(
     vectorised LPs may end on another optimal vertex, never at another optimum); its
     ``time_s`` is that grasp's own computation plus an equal share of the shared work.
     A bad grasp raises the error a single call would, its message prefixed by
-    ``grasp <index>:`` (0-based; contacts are checked for every grasp before any is scored).
+    ``grasp <index>:`` (0-based; contacts are checked for every grasp before any is scored); the
+    warnings a single call gives (a normal off the surface's, a negligible finger) are prefixed so too.
     """
     t0 = time.perf_counter()
     if not isinstance(ows, ObjectWrenchSpace):
@@ -75,7 +77,7 @@ def grasp_quality_many(
     _q.wrench_tree(ows)
     if w is not None:  # the loaded route (the same steps as grasp_quality's)
         shared = (time.perf_counter() - t0) / len(grasps)
-        return [_prefixed(g, _one_loaded, near, cs, edges, negative, surface_tol, shared, w)
+        return [_prefixed_warnings(g, _one_loaded, near, cs, edges, negative, surface_tol, shared, w)
                 for g, cs in enumerate(grasps)]
     # the steps of grasp_quality, each for every grasp at once where it can be: forces scaled by a
     # power of two, negligible fingers left out (with the single call's warning), then the force
@@ -86,7 +88,7 @@ def grasp_quality_many(
         if sc != 1.0:
             cs = _q.scaled_contacts(cs, sc)
         small = bool(_q.negligible(cs))
-        rest = _prefixed(g, _q.drop_negligible, cs, sc) if small else cs
+        rest = _prefixed_warnings(g, _q.drop_negligible, cs, sc) if small else cs
         _prefixed(g, _q.check_grasp_size, rest, edges)
         scales.append(sc)
         rests.append(rest)
@@ -121,6 +123,21 @@ def _prefixed(g: int, fn, *args):
         raise new from exc
 
 
+def _prefixed_warnings(g: int, fn, *args):
+    """:func:`_prefixed`, with the library's warnings from ``fn`` prefixed by ``grasp <g>:`` too (the
+    same category, pointing at the caller, under the caller's filters). For the steps that warn:
+    catching warnings costs."""
+    caught: list = []
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            return _prefixed(g, fn, *args)
+    finally:
+        for w in caught:
+            said = f"grasp {g}: {w.message}" if issubclass(w.category, GraspsimWarning) else w.message
+            warnings.warn(said, w.category, stacklevel=user_stacklevel())
+
+
 def _check_surface(ows: ObjectWrenchSpace, grasps: list, surface_tol) -> None:
     """The contact checks of every grasp, with one nearest-face query for all their contacts."""
     limit = surface_limit(ows, surface_tol)
@@ -144,9 +161,10 @@ def _check_surface(ows: ObjectWrenchSpace, grasps: list, surface_tol) -> None:
                 f"(nearest: face {int(faces[k])} at {np.round(feet[k], 6).tolist()}); accepted: within "
                 f"{limit:.3g} m (surface_tol)"
             )
-    for g, cs in enumerate(grasps):
-        a, b = int(starts[g]), int(ends[g])
-        _prefixed(g, check_normals, ows, cs, faces[a:b], feet[a:b])
+    near = normals_near(ows, np.array([c.normal for cs in grasps for c in cs], dtype=float), faces)
+    for g in np.unique(np.searchsorted(ends, np.flatnonzero(~near), side="right")).tolist():
+        a, b = int(starts[g]), int(ends[g])  # a grasp with a normal off its face's: the closer look
+        _prefixed_warnings(g, check_normals, ows, grasps[g], faces[a:b], feet[a:b])
 
 
 def _one(ows, solver, negative, shared, s, small, center, helping_start) -> _q.Quality:

@@ -22,6 +22,7 @@ for many ``d`` at once (all exact, no tolerance beyond floating point):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,12 +58,27 @@ def row_weights(model: ForceModel) -> np.ndarray:
     the same null space and ``(diag(w) G)+ diag(w) = G+``, but its SVD is as accurate for a
     nanometre object as for a metre one (unbalanced, singular values of size ``L`` lose
     ``eps / L`` relative)."""
-    G = model.G
+    G, dim = model.G, model.dim
+    sq = (G * G).sum(axis=1)  # each row's squared norm (as row_weights_many sums them)
+    f = math.sqrt(sq[:dim].sum())
+    t = math.sqrt(sq[dim:].sum())
     w = np.ones(model.dw)
-    f = np.sqrt(np.sum(G[: model.dim] ** 2))
-    t = np.sqrt(np.sum(G[model.dim :] ** 2))
-    if f > 0 and t > 0 and np.isfinite(t / f):
-        w[model.dim :] = f / t
+    if f > 0 and t > 0 and math.isfinite(t / f):
+        w[dim:] = f / t
+    return w
+
+
+def row_weights_many(Gs: np.ndarray, dim: int) -> np.ndarray:
+    """:func:`row_weights` of stacked grasp matrices ``Gs`` (B, dw, p) of one dimension: (B, dw),
+    each row what the single call gives (the same sums in the same order)."""
+    sq = (Gs * Gs).sum(axis=2)  # (B, dw): each row's squared norm
+    f = np.sqrt(sq[:, :dim].sum(axis=1))
+    t = np.sqrt(sq[:, dim:].sum(axis=1))
+    w = np.ones(sq.shape)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = f / t
+    ok = (f > 0) & (t > 0) & np.isfinite(t / np.where(f > 0, f, 1.0))
+    w[:, dim:] = np.where(ok, ratio, 1.0)[:, None]
     return w
 
 
@@ -75,8 +91,9 @@ def gauge_solvers(models) -> list["GaugeSolver"]:
     for i, m in enumerate(models):
         groups.setdefault(m.G.shape, []).append(i)
     for idx in groups.values():
-        W = [row_weights(models[i]) for i in idx]
-        U, S, Vt = np.linalg.svd(np.stack([models[i].G * w[:, None] for i, w in zip(idx, W)]))
+        Gs = np.stack([models[i].G for i in idx])
+        W = row_weights_many(Gs, models[idx[0]].dim)
+        U, S, Vt = np.linalg.svd(Gs * W[:, :, None])
         for j, i in enumerate(idx):
             out[i] = GaugeSolver(models[i], svd=(U[j], S[j], Vt[j]), weights=W[j])
     return out
@@ -95,17 +112,40 @@ def center_bases(solvers) -> list:
     for (R, m), idx in groups.items():
         if len(idx) < 2:
             continue
-        rows = [solvers[i]._center_rows() for i in idx]
-        M = np.stack([r[0] for r in rows])
-        h = np.stack([r[1] for r in rows])
+        M, h, first, eps = center_rows_many(np.stack([solvers[i].C for i in idx]),
+                                            np.stack([solvers[i].b for i in idx]))
+        for j, i in enumerate(idx):  # each solver's own rows (the confirming LP takes them)
+            solvers[i]._rows = (M[j], h[j], first, float(eps[j]))
         crash = [solvers[i]._crash() for i in idx]
-        start = np.stack([r[2] if c is None else c for r, c in zip(rows, crash)])
-        eps = np.array([r[3] for r in rows])
+        start = np.stack([first if c is None else c for c in crash])
         found = dual_simplex_many(M, h, m, -1.0, start, eps, _CENTER_PIVOTS)
         for j, i in enumerate(idx):
             if found.converged[j]:
                 out[i] = found.active[j]
     return out
+
+
+def center_rows_many(C: np.ndarray, b: np.ndarray):
+    """Rows ``M`` (B, R + 1 + m, m + 1), right-hand sides ``h`` (B, R + 1 + m), the first basis
+    (shared) and the tolerances (B,) of the numpy interior-force LPs of stacked ``C`` (B, R, m) and
+    ``b`` (B, R) (see :meth:`GaugeSolver._center_dual`); read-only."""
+    nb, R, m = C.shape
+    scale = np.abs(C).max(axis=1)  # (B, m)
+    scale[scale == 0] = 1.0
+    M = np.zeros((nb, R + 1 + m, m + 1))
+    M[:, :R, :m] = C
+    M[:, :R, m] = 1.0
+    M[:, R, m] = 1.0
+    M[:, R + 1 + np.arange(m), np.arange(m)] = scale
+    h = np.empty((nb, R + 1 + m))
+    h[:, :R] = b
+    h[:, R] = b.max(axis=1)
+    h[:, R + 1 :] = _BOX
+    start = np.concatenate([[R], R + 1 + np.arange(m)])
+    eps = 1e-12 * np.maximum(1.0, np.abs(b).max(axis=1))
+    for a in (M, h, start):
+        a.setflags(write=False)
+    return M, h, start, eps
 
 
 class GaugeSolver:
@@ -185,20 +225,8 @@ class GaugeSolver:
         return self._rows
 
     def _build_center_rows(self):
-        R, m = self.C.shape
-        b = self.b
-        scale = np.abs(self.C).max(axis=0)
-        scale[scale == 0] = 1.0
-        M = np.zeros((R + 1 + m, m + 1))
-        M[:R, :m] = self.C
-        M[:R, m] = 1.0
-        M[R, m] = 1.0
-        M[R + 1 + np.arange(m), np.arange(m)] = scale
-        h = np.concatenate([b, [float(b.max())], np.full(m, _BOX)])
-        start = np.concatenate([[R], R + 1 + np.arange(m)])
-        for a in (M, h, start):
-            a.setflags(write=False)
-        return M, h, start, 1e-12 * max(1.0, float(np.abs(b).max()))
+        M, h, start, eps = center_rows_many(self.C[None], self.b[None])
+        return M[0], h[0], start, float(eps[0])
 
     def _crash(self) -> np.ndarray | None:
         """A first basis of the interior-force LP near its optimum, or None: the bound on ``s`` and

@@ -143,9 +143,14 @@ def _first_columns(DT: np.ndarray, tree: WrenchTree | None) -> np.ndarray:
 
 def _dual_rows(model: ForceModel, DT: np.ndarray, tree: WrenchTree | None):
     """Rows ``M z <= h`` of the dual route over the first columns, its first basis and tolerance."""
-    dw = DT.shape[0]
-    W = np.vstack(model.primitives)  # (P, dw)
-    P = len(W)
+    M, h, start, eps = _dual_rows_many(np.vstack(model.primitives)[None], DT, tree)
+    return M[0], h[0], start[0], float(eps[0])
+
+
+def _dual_rows_many(W: np.ndarray, DT: np.ndarray, tree: WrenchTree | None):
+    """:func:`_dual_rows` of stacked primitive wrenches ``W`` (B, P, dw): ``M`` (B, R, dw + 1), ``h``
+    (B, R), first bases (B, dw + 1), tolerances (B,); each what the single call gives."""
+    nb, P, dw = W.shape
     if tree is not None and "dual_scale" in tree.memo:
         scale = tree.memo["dual_scale"]
     else:
@@ -155,17 +160,19 @@ def _dual_rows(model: ForceModel, DT: np.ndarray, tree: WrenchTree | None):
             tree.memo["dual_scale"] = scale
     S = _first_columns(DT, tree)
     # rows of z = (pi, s): primitives (-w_j, 1) <= 0; box (+-e_i scale_i, 0) <= _BOX; points (d_k, 0) <= 1
-    M = np.zeros((P + 2 * dw + len(S), dw + 1))
-    M[:P, :dw] = -W
-    M[:P, dw] = 1.0
-    M[P + np.arange(dw), np.arange(dw)] = scale
-    M[P + dw + np.arange(dw), np.arange(dw)] = -scale
-    M[P + 2 * dw :, :dw] = DT[:, S].T
-    h = np.concatenate([np.zeros(P), np.full(2 * dw, _BOX), np.ones(len(S))])
-    w0 = W[0]
+    M = np.zeros((nb, P + 2 * dw + len(S), dw + 1))
+    np.negative(W, out=M[:, :P, :dw])
+    M[:, :P, dw] = 1.0
+    M[:, P + np.arange(dw), np.arange(dw)] = scale
+    M[:, P + dw + np.arange(dw), np.arange(dw)] = -scale
+    M[:, P + 2 * dw :, :dw] = DT[:, S].T
+    h = np.zeros((nb, P + 2 * dw + len(S)))
+    h[:, P : P + 2 * dw] = _BOX
+    h[:, P + 2 * dw :] = 1.0
     # dual feasible: 1 * (-w0, 1) + sum_i |w0_i| / scale_i * (sign(w0_i) e_i scale_i, 0) = (0, 1)
-    start = np.concatenate([[0], P + np.where(w0 >= 0, np.arange(dw), dw + np.arange(dw))])
-    return M, h, start, 1e-12 * max(1.0, float(np.abs(W).max()))
+    start = np.zeros((nb, dw + 1), dtype=np.int64)
+    start[:, 1:] = P + np.where(W[:, 0] >= 0, np.arange(dw), dw + np.arange(dw))
+    return M, h, start, 1e-12 * np.maximum(1.0, np.abs(W).max(axis=(1, 2)))
 
 
 class HelpingStart(NamedTuple):
@@ -188,13 +195,11 @@ def helping_bases(models, DT: np.ndarray, tree: WrenchTree | None) -> list:
     for idx in groups.values():
         if len(idx) < 2:
             continue
-        rows = [_dual_rows(models[i], DT, tree) for i in idx]
-        found = dual_simplex_many(np.stack([r[0] for r in rows]), np.stack([r[1] for r in rows]),
-                                  DT.shape[0], -1.0, np.stack([r[2] for r in rows]),
-                                  np.array([r[3] for r in rows]), _PIVOTS)
+        M, h, first, eps = _dual_rows_many(np.stack([np.vstack(models[i].primitives) for i in idx]), DT, tree)
+        found = dual_simplex_many(M, h, DT.shape[0], -1.0, first, eps, _PIVOTS)
         for j, i in enumerate(idx):
             if found.converged[j]:
-                out[i] = HelpingStart(found.active[j], rows[j])
+                out[i] = HelpingStart(found.active[j], (M[j], h[j], first[j], float(eps[j])))
     return out
 
 

@@ -101,11 +101,17 @@ def cone_angle(n: np.ndarray, normals: np.ndarray) -> float:
     return math.acos(min(1.0, max(-1.0, float(p @ n) / length)))
 
 
+def normals_near(ows, normals: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Which given normals are within the warning angle of their nearest face's normal: (n,) bool.
+    Those pass :func:`check_normals` without a closer look (the rest: at edges and corners, or off)."""
+    warn_cos = math.cos(math.radians(tol.normal_warn_deg))
+    return np.einsum("ij,ij->i", ows.face_normals[faces], normals) >= warn_cos
+
+
 def check_normals(ows, contacts, faces: np.ndarray, feet: np.ndarray) -> None:
     """The normal part of :func:`check_contacts` (``faces``, ``feet``: the nearest faces and points)."""
-    warn_cos = math.cos(math.radians(tol.normal_warn_deg))
     N = np.array([c.normal for c in contacts], dtype=float)
-    quick = np.einsum("ij,ij->i", ows.face_normals[faces], N) >= warn_cos
+    quick = normals_near(ows, N, faces)
     if quick.all():
         return
     todo = np.flatnonzero(~quick)
