@@ -45,23 +45,14 @@ def test_total_size_is_modest():
     assert total < 4_000_000
 
 
-def _svml() -> bool | None:
-    """Whether numpy's float64 sin/cos here are its AVX-512 (SVML) kernels, as on the machine that
-    generated the committed files; None where numpy does not say."""
-    try:
-        from numpy._core._multiarray_umath import __cpu_features__
-    except ImportError:
-        return None
-    return bool(__cpu_features__.get("AVX512_SKX"))
-
-
 def _same_object(path: Path, committed: Path) -> None:
     """The regenerated mesh is the committed one: byte for byte where numpy computes the signed
-    distances as it did there (its AVX-512 sin/cos differ from libm's in the last bits, and the
-    decimation follows every bit); elsewhere the same surface, decimated the same way: equal face
-    count, volume within 0.1 %, every vertex of each within 1 % of the size of the other's surface."""
-    if _svml():
-        assert path.read_bytes() == committed.read_bytes()
+    distances with the same bits as on the machine that made them; elsewhere (numpy's sin/cos
+    kernels differ in the last bits between CPUs: libm's, AVX2's, AVX-512's, and not by the flags
+    alone: one AVX-512 CPU gave the committed bits, another did not; the decimation follows every
+    bit) the same surface, decimated the same way: equal face count, volume within 0.1 %, every
+    vertex of each within 1 % of the size of the other's surface."""
+    if path.read_bytes() == committed.read_bytes():
         return
     import graspsim as g
 

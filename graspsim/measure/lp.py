@@ -418,7 +418,7 @@ def dual_simplex_many(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, 
         col = B[rows, :, out]
         col /= w[rows, out][:, None]
         w[rows, out] -= 1.0
-        B = B - col[:, :, None] * w[:, None, :]  # a new array: a given inverse is never written
+        B -= col[:, :, None] * w[:, None, :]  # (B is this call's own: a copy of a given inverse)
     _confirm(M, h, cost_row, sign, act, z, conv, piv, eps)
     return ManySolved(act, z, conv, piv, infeasible)
 

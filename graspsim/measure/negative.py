@@ -172,6 +172,8 @@ def _dual_rows_many(W: np.ndarray, DT: np.ndarray, tree: WrenchTree | None):
     # dual feasible: 1 * (-w0, 1) + sum_i |w0_i| / scale_i * (sign(w0_i) e_i scale_i, 0) = (0, 1)
     start = np.zeros((nb, dw + 1), dtype=np.int64)
     start[:, 1:] = P + np.where(W[:, 0] >= 0, np.arange(dw), dw + np.arange(dw))
+    for a in (M, h, start):
+        a.setflags(write=False)  # (shared by the vectorised round and each grasp's confirming LP)
     return M, h, start, 1e-12 * np.maximum(1.0, np.abs(W).max(axis=(1, 2)))
 
 
