@@ -6,12 +6,13 @@ One core (BLAS threads pinned to 1). The **floor** of a mesh is one ``(N x 6) @ 
 product plus its row max, N its OWS points: scoring every OWS point of a 3-finger 8-edge
 grasp once. It is timed in the same run, beside each row, so the ratios hold on a loaded
 machine too. Rows: M + fatal spot (force closure and not) on a 10k-face torus, a 20k-face
-sphere (the worst case: every direction nearly as weak) and the built-in lion (an organic
-10k-face shape); the first call on a mesh (box-hierarchy build); more fingers;
-``grasp_quality_many`` (in chunks of 20, and all grasps in one call); the literal route (one HiGHS LP per point, timed on a subset and
-scaled); the epsilon baselines (L1 and L-infinity) beside M with Spearman rank
-correlations; with ``--big`` the million-face meshes (each in a child process, for its
-own peak memory).
+sphere (the worst case: every direction nearly as weak), the built-in lion (an organic
+10k-face shape) and a scan-like mesh (marching cubes of a noisy implicit, undecimated, 18.6k
+faces: irregular triangles and slivers, as a raw scan has; none ships); the first call on a
+mesh (box-hierarchy build); more fingers; ``grasp_quality_many`` (in chunks of 20, and all
+grasps in one call); the literal route (one HiGHS LP per point, timed on a subset and scaled);
+the epsilon baselines (L1 and L-infinity) beside M with Spearman rank correlations; with
+``--big`` the million-face meshes (each in a child process, for its own peak memory).
 """
 
 from __future__ import annotations
@@ -46,6 +47,30 @@ def lion() -> trimesh.Trimesh:
     from graspsim.objects import builtin_object
 
     return builtin_object("lion", resolution="fine")
+
+
+def scan_like(seed=5, n=64) -> trimesh.Trimesh:
+    """A stand-in for a raw scan (none ships): marching cubes of a noisy sum of seven Gaussian
+    blobs, not decimated, about 18.6k faces with a scan's irregular triangles and slivers (the
+    smallest faces 1e-12 m^2), 8 cm across."""
+    from skimage.measure import marching_cubes
+
+    rng = np.random.default_rng(seed)
+    x = np.linspace(-1.0, 1.0, n)
+    X, Y, Z = np.meshgrid(x, x, x, indexing="ij")
+    F = np.zeros_like(X)
+    for _ in range(7):
+        c, s = rng.uniform(-0.4, 0.4, 3), rng.uniform(0.2, 0.35)
+        F += np.exp(-((X - c[0]) ** 2 + (Y - c[1]) ** 2 + (Z - c[2]) ** 2) / (2 * s * s))
+    F += 0.02 * rng.normal(size=F.shape)
+    v, f, _, _ = marching_cubes(F, 0.5)
+    mesh = trimesh.Trimesh(v * 0.12 / n, f, process=True)
+    mesh = max(mesh.split(only_watertight=False), key=lambda m: len(m.faces))
+    v, f = np.array(mesh.vertices), np.array(mesh.faces)
+    out = trimesh.Trimesh(v, f, process=False)
+    if out.volume < 0:  # outward, and face normals from these faces (no cached ones)
+        out = trimesh.Trimesh(v, f[:, ::-1], process=False)
+    return out
 
 
 def closure(ows, cs, edges=8) -> bool:
@@ -289,6 +314,7 @@ def main() -> None:
     row("first M on a fresh OWS (box hierarchy + caches)", t_first, 1e3 * min(sph["fo"].once() for _ in range(7)),
         f"{t_first / t_later:.1f}x a later M")
     m_rows("lion (built-in, organic)", lion(), rng, args.grasps)
+    m_rows("scan-like (marching cubes of a noisy implicit, undecimated)", scan_like(), rng, args.grasps)
 
     # the epsilon baselines beside M
     print(f"baselines on the torus, {args.grasps} force-closure grasps per finger count (8 edges, mu 0.5):")
