@@ -361,9 +361,7 @@ def dual_simplex_many(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, 
         return ManySolved(act, z, conv, piv, infeasible)
     if eps is None:
         eps = 1e-12 * np.maximum(1.0, np.abs(h).max(axis=1))
-    E = np.empty(nb)
-    E[:] = eps
-    eps = E
+    eps = np.full(nb, eps, dtype=float)  # (a scalar or one a LP)
     if inverse is None:
         Binv, good = inverses(M[act] if shared else np.take_along_axis(M, act[:, :, None], axis=1))
     else:
@@ -371,7 +369,7 @@ def dual_simplex_many(M: np.ndarray, h: np.ndarray, cost_row: int, sign: float, 
     # the unfinished LPs (their bases A, inverses B, right-hand sides H, tolerances E, rows Ml);
     # they are compacted only in a step where some finish or fail (most steps: none)
     if good.all():
-        live, A, B, H, Ml = np.arange(nb), act.copy(), Binv, h, M
+        live, A, B, H, E, Ml = np.arange(nb), act.copy(), Binv, h, eps, M
     else:
         live = np.flatnonzero(good)
         A, B, H, E = act[live], Binv[live], h[live], eps[live]

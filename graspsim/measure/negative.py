@@ -224,8 +224,8 @@ def _helping_dual(model: ForceModel, DT: np.ndarray, tree: WrenchTree | None, st
     else:
         rows = _dual_rows(model, DT, tree)
     M, hh, first, eps = rows
-    P = len(hh) - 2 * dw - len(_first_columns(DT, tree))
     S = _first_columns(DT, tree)
+    P = len(hh) - 2 * dw - len(S)
     K = DT.shape[1]
     in_set = np.zeros(K, dtype=bool)
     in_set[S] = True
